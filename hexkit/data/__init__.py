@@ -1,0 +1,1 @@
+"""Package data: the generated SRS URDF (``srs_hexapod.urdf``)."""

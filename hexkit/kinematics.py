@@ -1,0 +1,241 @@
+"""Kinematics of the 6-UPS platform: analytic IK (Eq. 2), the leg Jacobian H (Eqs. 6-7), its
+velocity-product term U (Eq. 8), the map to Pinocchio's closed tree configuration, and forward
+kinematics by Newton-Raphson.
+
+Conventions: a pose is (``position``, ``rotation``) = T_base_platform (platform origin in the base
+frame [m], rotation matrix). A twist is (``velocity``, ``omega``): velocity of the platform origin
+and angular velocity, both in the base frame [m/s, rad/s]. H maps leg forces to the wrench on the
+platform in the base frame, about the platform origin; L_dot = H^T [velocity; omega].
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ConvergenceError, SingularPoseError, StrokeError
+from .model import HexapodModel
+
+__all__ = [
+    "ForwardKinematicsResult",
+    "LegKinematics",
+    "Pose",
+    "Twist",
+    "configuration",
+    "euler_to_rotation",
+    "forward_kinematics",
+    "inverse_kinematics",
+    "leg_jacobian",
+    "leg_velocity_product",
+    "pose_from_configuration",
+    "pose_from_offset",
+    "rotation_to_euler",
+]
+
+
+class Pose(NamedTuple):
+    """T_base_platform.
+
+    Attributes:
+        position: Platform origin in the base frame, shape (3,), [m].
+        rotation: Platform orientation in the base frame, shape (3, 3).
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+
+
+class Twist(NamedTuple):
+    """Platform velocity, both parts in the base frame.
+
+    Attributes:
+        velocity: Velocity of the platform origin, shape (3,), [m/s].
+        omega: Angular velocity, shape (3,), [rad/s].
+    """
+
+    velocity: np.ndarray
+    omega: np.ndarray
+
+    @staticmethod
+    def zero() -> "Twist":
+        return Twist(np.zeros(3), np.zeros(3))
+
+    def vector(self) -> np.ndarray:
+        """[velocity; omega], shape (6,)."""
+        return np.concatenate([self.velocity, self.omega])
+
+
+class LegKinematics(NamedTuple):
+    """Result of :func:`inverse_kinematics`.
+
+    Attributes:
+        lengths: Gimbal-to-gimbal leg lengths L_i, shape (6,), [m].
+        units: Unit leg vectors s_i (lower to upper gimbal) in the base frame, shape (6, 3).
+        upper_world: Upper gimbal centres in the base frame, shape (6, 3), [m].
+        arms: R p_i, upper gimbal relative to the platform origin in the base frame, (6, 3), [m].
+        gimbal_angles: Universal-joint angles (u1, u2) per leg, shape (6, 2), [rad].
+    """
+
+    lengths: np.ndarray
+    units: np.ndarray
+    upper_world: np.ndarray
+    arms: np.ndarray
+    gimbal_angles: np.ndarray
+
+
+def euler_to_rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) (aerospace z-y-x order), angles in [rad]."""
+    return pin.rpy.rpyToMatrix(float(roll), float(pitch), float(yaw))
+
+
+def rotation_to_euler(R: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`euler_to_rotation`: (roll, pitch, yaw) in [rad]."""
+    return pin.rpy.matrixToRpy(np.asarray(R, dtype=float))
+
+
+def pose_from_offset(hexapod: HexapodModel, offset) -> Pose:
+    """Pose from an offset ``[x, y, z, roll, pitch, yaw]`` relative to neutral, [m, rad]:
+    position = neutral position + (x, y, z), rotation = R(roll, pitch, yaw) @ neutral rotation."""
+    offset = np.asarray(offset, dtype=float).reshape(6)
+    g = hexapod.geometry
+    return Pose(g.neutral_position + offset[:3], euler_to_rotation(*offset[3:]) @ g.neutral_rotation)
+
+
+def inverse_kinematics(hexapod: HexapodModel, pose: Pose, check_stroke: bool = True,
+                       time: float | None = None) -> LegKinematics:
+    """Analytic inverse kinematics, Eq. (2): S_i = c + R p_i - b_i.
+
+    Raises:
+        StrokeError: a leg leaves its actuator stroke (when ``check_stroke``).
+    """
+    g = hexapod.geometry
+    arms = pose.rotation @ g.upper_joints.T  # (3, 6)
+    arms = arms.T
+    upper = pose.position + arms
+    S = upper - g.lower_joints
+    L = np.sqrt(np.einsum("ij,ij->i", S, S))
+    if check_stroke:
+        bad = np.flatnonzero((L < g.min_length) | (L > g.max_length) | ~np.isfinite(L))
+        if bad.size:
+            i = int(bad[0])
+            raise StrokeError(i, float(L[i]), (float(g.min_length[i]), float(g.max_length[i])), time)
+    s = S / L[:, None]
+    local = np.einsum("nji,nj->ni", g.leg_frames, s)  # s in each lower gimbal frame
+    angles = np.stack([np.arctan2(-local[:, 1], local[:, 2]), np.arcsin(np.clip(local[:, 0], -1, 1))], axis=1)
+    return LegKinematics(L, s, upper, arms, angles)
+
+
+def leg_jacobian(legs: LegKinematics) -> np.ndarray:
+    """H = [s_i; (R p_i) x s_i], shape (6, 6), column i for leg i (Eqs. 6-7): L_dot = H^T x_dot."""
+    return np.vstack([legs.units.T, np.cross(legs.arms, legs.units).T])
+
+
+def leg_velocity_product(legs: LegKinematics, twist: Twist) -> np.ndarray:
+    """U = H_dot^T x_dot of Eq. (8): the leg accelerations at zero platform acceleration, (6,), [m/s^2]."""
+    w = twist.omega
+    qd = twist.velocity + np.cross(w, legs.arms)
+    Ld = legs.units @ twist.velocity + np.cross(legs.arms, legs.units) @ w
+    sd = (qd - Ld[:, None] * legs.units) / legs.lengths[:, None]
+    centripetal = np.cross(w, np.cross(w, legs.arms))
+    return np.einsum("ij,ij->i", legs.units, centripetal) + legs.lengths * np.einsum("ij,ij->i", sd, sd)
+
+
+def configuration(hexapod: HexapodModel, pose: Pose, twist: Twist | None = None,
+                  check_stroke: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Closed tree configuration (q, v) of Pinocchio's model for a platform pose and twist.
+
+    Returns:
+        q: shape (nq,); v: shape (nv,) (zeros if ``twist`` is None). The free-flyer velocity is in
+        the platform (LOCAL) frame, as Pinocchio defines it.
+    """
+    legs = inverse_kinematics(hexapod, pose, check_stroke)
+    q = np.empty(hexapod.nq)
+    v = np.zeros(hexapod.nv)
+    T = hexapod.T_world_ffjoint
+    R_local = T.rotation.T @ pose.rotation
+    i = hexapod.ff_idx_q
+    q[i:i + 3] = T.rotation.T @ (pose.position - T.translation)
+    q[i + 3:i + 7] = pin.Quaternion(R_local).coeffs()  # xyzw
+    q[hexapod.u1_idx_q] = legs.gimbal_angles[:, 0]
+    q[hexapod.u2_idx_q] = legs.gimbal_angles[:, 1]
+    q[hexapod.act_idx_q] = legs.lengths
+    if twist is not None:
+        j = hexapod.ff_idx_v
+        v[j:j + 3] = pose.rotation.T @ twist.velocity
+        v[j + 3:j + 6] = pose.rotation.T @ twist.omega
+        w = twist.omega
+        qd = twist.velocity + np.cross(w, legs.arms)
+        Ld = np.einsum("ij,ij->i", legs.units, qd)
+        sd = (qd - Ld[:, None] * legs.units) / legs.lengths[:, None]
+        R0 = hexapod.geometry.leg_frames
+        sl = np.einsum("nji,nj->ni", R0, legs.units)
+        sdl = np.einsum("nji,nj->ni", R0, sd)
+        v[hexapod.u1_idx_v] = (-sdl[:, 1] * sl[:, 2] + sl[:, 1] * sdl[:, 2]) / (sl[:, 1] ** 2 + sl[:, 2] ** 2)
+        v[hexapod.u2_idx_v] = sdl[:, 0] / np.sqrt(1.0 - sl[:, 0] ** 2)
+        v[hexapod.act_idx_v] = Ld
+    return q, v
+
+
+def pose_from_configuration(hexapod: HexapodModel, q: np.ndarray) -> Pose:
+    """Platform pose T_base_platform read from the free-flyer part of ``q``."""
+    i = hexapod.ff_idx_q
+    T = hexapod.T_world_ffjoint
+    R_local = pin.Quaternion(np.asarray(q[i + 3:i + 7])).normalized().matrix()
+    return Pose(T.translation + T.rotation @ q[i:i + 3], T.rotation @ R_local)
+
+
+class ForwardKinematicsResult(NamedTuple):
+    """Result of :func:`forward_kinematics`.
+
+    Attributes:
+        pose: The platform pose whose IK gives the requested lengths.
+        residual: max |L_i(pose) - L_i| in [m].
+        iterations: Newton iterations used.
+    """
+
+    pose: Pose
+    residual: float
+    iterations: int
+
+
+def forward_kinematics(hexapod: HexapodModel, lengths, initial: Pose | None = None,
+                       tol: float = 1e-12, max_iterations: int = 50) -> ForwardKinematicsResult:
+    """Platform pose from six leg lengths by Newton-Raphson on SE(3) (no closed form exists).
+
+    Args:
+        lengths: Leg lengths, shape (6,), [m].
+        initial: Starting pose (default neutral); the previous solution makes it converge in 2-3
+            iterations at 1 kHz.
+        tol: Convergence threshold on max |leg length error| in [m].
+
+    Raises:
+        ConvergenceError: no convergence in ``max_iterations`` (lengths not assemblable?).
+        SingularPoseError: H is singular along the way.
+    """
+    target = np.asarray(lengths, dtype=float).reshape(6)
+    if not np.all(np.isfinite(target)):
+        raise ConvergenceError("forward kinematics got non-finite leg lengths", float("nan"), 0)
+    g = hexapod.geometry
+    pose = initial or Pose(g.neutral_position.copy(), g.neutral_rotation.copy())
+    c, R = pose.position.copy(), pose.rotation.copy()
+    residual = np.inf
+    for it in range(1, max_iterations + 1):
+        legs = inverse_kinematics(hexapod, Pose(c, R), check_stroke=False)
+        err = legs.lengths - target
+        residual = float(np.max(np.abs(err)))
+        if residual < tol:
+            return ForwardKinematicsResult(Pose(c, R), residual, it - 1)
+        H = leg_jacobian(legs)
+        try:
+            dx = np.linalg.solve(H.T, -err)
+        except np.linalg.LinAlgError:
+            raise SingularPoseError(f"forward kinematics hit a singular leg Jacobian at iteration {it}") from None
+        c = c + dx[:3]
+        R = pin.exp3(dx[3:]) @ R
+    legs = inverse_kinematics(hexapod, Pose(c, R), check_stroke=False)
+    residual = float(np.max(np.abs(legs.lengths - target)))
+    if residual < tol:
+        return ForwardKinematicsResult(Pose(c, R), residual, max_iterations)
+    raise ConvergenceError("forward kinematics did not converge", residual, max_iterations)

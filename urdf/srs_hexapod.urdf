@@ -1,0 +1,1 @@
+../hexkit/data/srs_hexapod.urdf
