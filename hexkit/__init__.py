@@ -1,0 +1,77 @@
+"""hexkit: hexapod (Stewart platform) flight-simulator motion systems in Pinocchio.
+
+A URDF of the SIMONA Research Simulator with its six kinematic loops, constrained multibody
+dynamics, the control-effectiveness matrix G = H^T M^-1 H, INDI control and its baselines,
+workspace conditioning analysis and a viser viewer.
+"""
+
+from importlib.metadata import PackageNotFoundError, version as _version
+
+from .dynamics import ConstrainedDynamics, state_from_pose, state_to_pose_twist
+from .effectiveness import (
+    conditioning,
+    effectiveness_closed_form,
+    effectiveness_pinocchio,
+    effectiveness_platform_only,
+)
+from .errors import (
+    ConvergenceError,
+    DivergenceError,
+    HexkitError,
+    ModelError,
+    ParameterError,
+    SingularPoseError,
+    StrokeError,
+    UnknownOptionError,
+)
+from .kinematics import (
+    Pose,
+    Twist,
+    configuration,
+    forward_kinematics,
+    inverse_kinematics,
+    leg_jacobian,
+    pose_from_offset,
+)
+from .model import HexapodModel, default_urdf_path, load
+from .newton_euler import MassProperties, closed_form_accelerations
+from .params import FrictionParams, SRSParams
+from .urdf import generate_urdf
+
+try:
+    __version__ = _version("hexkit")
+except PackageNotFoundError:  # running from a source tree that is not installed
+    __version__ = "0.0.0+source"
+
+__all__ = [
+    "ConstrainedDynamics",
+    "ConvergenceError",
+    "DivergenceError",
+    "FrictionParams",
+    "HexapodModel",
+    "HexkitError",
+    "MassProperties",
+    "ModelError",
+    "ParameterError",
+    "Pose",
+    "SRSParams",
+    "SingularPoseError",
+    "StrokeError",
+    "Twist",
+    "UnknownOptionError",
+    "closed_form_accelerations",
+    "conditioning",
+    "configuration",
+    "default_urdf_path",
+    "effectiveness_closed_form",
+    "effectiveness_pinocchio",
+    "effectiveness_platform_only",
+    "forward_kinematics",
+    "generate_urdf",
+    "inverse_kinematics",
+    "leg_jacobian",
+    "load",
+    "pose_from_offset",
+    "state_from_pose",
+    "state_to_pose_twist",
+]
