@@ -132,6 +132,10 @@ class ConstrainedDynamics:
         ang = R @ a[j + 3:j + 6]
         return PlantAcceleration(lin, ang, a[h.act_idx_v].copy(), q, v)
 
+    def closure_residual(self) -> float:
+        """Largest closure gap [m] of the configuration used by the last :meth:`accelerations`."""
+        return max(float(np.linalg.norm(cd.c1Mc2.translation)) for cd in self.workspace.constraint_datas)
+
     def effectiveness(self) -> np.ndarray:
         """G = d(L_ddot)/dF, shape (6, 6), [1/kg], from the factorisation of the last
         :meth:`accelerations` call (Eq. 18, constrained model route)."""

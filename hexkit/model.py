@@ -12,6 +12,7 @@ frame of the hexapod (centre of the lower gimbal plane, z up).
 
 from __future__ import annotations
 
+import dataclasses
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from importlib import resources
@@ -120,6 +121,17 @@ class HexapodModel:
     @property
     def nv(self) -> int:
         return self.model.nv
+
+    def with_platform_scale(self, scale: float) -> "HexapodModel":
+        """A copy whose platform mass and inertia tensor are multiplied by ``scale`` (a uniform
+        density change: the model a controller with a mass mismatch believes in)."""
+        if not (np.isfinite(scale) and scale > 0):
+            raise ModelError(f"platform mass scale must be finite and > 0, got {scale!r}")
+        model = pin.Model(self.model)
+        j = self.platform_joint_id
+        I = model.inertias[j]
+        model.inertias[j] = pin.Inertia(I.mass * scale, I.lever.copy(), I.inertia * scale)
+        return dataclasses.replace(self, model=model)
 
     def create_data(self) -> "ModelData":
         """Fresh Pinocchio data and constraint data (one per thread), initialised for

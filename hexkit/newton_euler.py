@@ -63,6 +63,20 @@ class MassProperties:
     gravity: float = 9.81
 
     @staticmethod
+    def from_model(hexapod: HexapodModel, gravity: float | None = None) -> "MassProperties":
+        """Read from the Pinocchio model's body inertias (as loaded from the URDF); legs from leg 0."""
+        m = hexapod.model
+        P = m.inertias[hexapod.platform_joint_id]
+        cyl = m.inertias[hexapod.u2_joint_ids[0]]
+        pis = m.inertias[hexapod.act_joint_ids[0]]
+        g = -float(m.gravity.linear[2]) if gravity is None else gravity
+        return MassProperties(
+            float(P.mass), P.lever.copy(), P.inertia.copy(),
+            float(cyl.mass), float(cyl.lever[2]), float(cyl.inertia[0, 0]), float(cyl.inertia[2, 2]),
+            float(pis.mass), float(-pis.lever[2]), float(pis.inertia[0, 0]), float(pis.inertia[2, 2]), g,
+        )
+
+    @staticmethod
     def from_params(p: SRSParams) -> "MassProperties":
         """Straight from the parameter set (not through the URDF or Pinocchio)."""
         return MassProperties(

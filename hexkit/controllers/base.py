@@ -1,0 +1,81 @@
+"""The controller protocol, reference samples, and outer-loop gains in physical terms."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..kinematics import Pose
+from ..sensors import Measurement
+
+__all__ = ["Controller", "LoopGains", "ReferenceSample"]
+
+
+class ReferenceSample(NamedTuple):
+    """The reference at one control sample.
+
+    Attributes:
+        t: [s]. L, Ld, Ldd: leg length, rate, acceleration references (6,) [m, m/s, m/s^2].
+        pose: Reference platform pose (the set-point of Eq. 24).
+    """
+
+    t: float
+    L: np.ndarray
+    Ld: np.ndarray
+    Ldd: np.ndarray
+    pose: Pose
+
+
+class Controller(Protocol):
+    """A leg-force controller: ``reset`` before a run, then ``step`` once per control sample."""
+
+    name: str
+
+    def reset(self, forces: np.ndarray) -> None:
+        """Start a run with the actuators holding ``forces`` (6,) [N]."""
+        ...
+
+    def step(self, measurement: Measurement, reference: ReferenceSample) -> np.ndarray:
+        """Actuator force command (6,) [N], held until the next sample."""
+        ...
+
+
+@dataclass(frozen=True)
+class LoopGains:
+    """Linear outer loop of Eq. (17) for the double integrator L_ddot = nu, in physical terms.
+
+    nu = L_ddot_d + Kp (L_d - L) + Kd (L_dot_d - L_dot), with Kp = w^2, Kd = 2 zeta w,
+    w = 2 pi ``bandwidth_hz``. (Eq. 17 prints L_dot_d as the first term; it is the reference
+    acceleration.)
+
+    Attributes:
+        bandwidth_hz: Closed-loop natural frequency in [Hz].
+        damping: Damping ratio zeta [-].
+    """
+
+    bandwidth_hz: float = 8.0
+    damping: float = 0.9
+
+    def __post_init__(self):
+        for name in ("bandwidth_hz", "damping"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(name, f"must be a finite number > 0, got {v!r}")
+
+    @property
+    def kp(self) -> float:
+        """[1/s^2]."""
+        return (2 * math.pi * self.bandwidth_hz) ** 2
+
+    @property
+    def kd(self) -> float:
+        """[1/s]."""
+        return 2 * self.damping * 2 * math.pi * self.bandwidth_hz
+
+    def virtual_control(self, measurement: Measurement, reference: ReferenceSample) -> np.ndarray:
+        """nu of Eq. (17), (6,) [m/s^2]."""
+        return reference.Ldd + self.kp * (reference.L - measurement.L) + self.kd * (reference.Ld - measurement.Ld)

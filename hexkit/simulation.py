@@ -1,0 +1,292 @@
+"""Sampled-data closed loop: a controller at a fixed rate (default 1000 Hz) on the constrained
+plant, forces held over each period (zero-order hold), the plant integrated by RK4
+(:meth:`hexkit.dynamics.ConstrainedDynamics.step`, one step per control period).
+
+Simulation time is independent of wall time. At t = 0 the plant sits on the reference pose and
+twist and the actuators hold the force the true plant needs to follow the reference acceleration
+(so runs start without a transient). A run stops, keeping what it logged, when it diverges: a
+non-finite value, a leg outside its stroke, or a leg error above ``divergence_limit``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from .controllers.base import Controller, ReferenceSample
+from .dynamics import ConstrainedDynamics, state_from_pose, state_to_pose_twist
+from .errors import DivergenceError, HexkitError, ParameterError
+from .kinematics import Pose, inverse_kinematics, leg_jacobian
+from .model import HexapodModel
+from .params import FrictionParams
+from .sensors import LegSensor, SensorParams
+from .trajectories import Trajectory, leg_reference, platform_reference, sample_leg_reference
+
+__all__ = ["SimResult", "Simulation", "Sample"]
+
+
+class Sample(NamedTuple):
+    """One control sample k: state at t_k and the force held over [t_k, t_k+1).
+
+    Attributes:
+        t: [s]. L, Ld: true leg lengths and rates (6,). L_ref, Ld_ref: references (6,).
+        F: applied forces (6,) [N]. pose, twist: true platform state. ref_pose: reference pose.
+        residual: closure residual of the plant configuration [m].
+    """
+
+    t: float
+    L: np.ndarray
+    Ld: np.ndarray
+    L_ref: np.ndarray
+    Ld_ref: np.ndarray
+    F: np.ndarray
+    pose: Pose
+    twist: object
+    ref_pose: Pose
+    residual: float
+
+
+_ARRAYS = ("t", "L", "Ldot", "L_ref", "Ldot_ref", "F", "platform_position", "platform_quat_xyzw",
+           "platform_velocity", "platform_omega", "closure_residual")
+
+
+@dataclass
+class SimResult:
+    """Time histories of a run, one row per control sample k (state at t_k, force over
+    [t_k, t_k+1)). Shapes (N,) or (N, 6) / (N, 3) / (N, 4); SI units.
+
+    Attributes:
+        scenario: Name of the scenario (or "custom").
+        dt: Control period [s].
+        t, L, Ldot, L_ref, Ldot_ref, F: times [s], true leg lengths [m] and rates [m/s], their
+            references, forces [N].
+        platform_position, platform_quat_xyzw, platform_velocity, platform_omega: platform
+            origin [m] and orientation in the base frame, origin velocity [m/s], angular
+            velocity [rad/s], base frame.
+        closure_residual: closure gap of the plant configuration per sample [m].
+        diverged: whether the run stopped early; message: why.
+        wall_time: [s]. meta: scenario, parameters, controller, hexkit version.
+    """
+
+    scenario: str
+    dt: float
+    t: np.ndarray
+    L: np.ndarray
+    Ldot: np.ndarray
+    L_ref: np.ndarray
+    Ldot_ref: np.ndarray
+    F: np.ndarray
+    platform_position: np.ndarray
+    platform_quat_xyzw: np.ndarray
+    platform_velocity: np.ndarray
+    platform_omega: np.ndarray
+    closure_residual: np.ndarray
+    diverged: bool = False
+    message: str = ""
+    wall_time: float = 0.0
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def error(self) -> np.ndarray:
+        """Leg tracking error L_ref - L, (N, 6), [m]."""
+        return self.L_ref - self.L
+
+    @property
+    def steps(self) -> int:
+        return int(self.t.size)
+
+    def summary(self) -> dict:
+        """The JSON summary of DESIGN.md section 5 (SI units in key names)."""
+        e = np.abs(self.error) if self.steps else np.zeros((1, 6))
+        return {
+            "scenario": self.scenario,
+            "duration_s": float(self.steps * self.dt),
+            "dt_s": float(self.dt),
+            "steps": self.steps,
+            "max_abs_leg_error_m": float(e.max()),
+            "rms_leg_error_m": float(np.sqrt(np.mean(e**2))),
+            "max_abs_leg_error_per_leg_m": [float(x) for x in e.max(axis=0)],
+            "max_abs_force_N": float(np.abs(self.F).max()) if self.steps else 0.0,
+            "max_closure_residual_m": float(self.closure_residual.max()) if self.steps else 0.0,
+            "wall_time_s": float(self.wall_time),
+            "diverged": bool(self.diverged),
+            "message": self.message,
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write an ``.npz`` atomically (temporary file, then rename)."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp.npz")
+        meta = dict(self.meta, scenario=self.scenario, dt_s=self.dt, diverged=self.diverged, message=self.message,
+                    wall_time_s=self.wall_time)
+        np.savez_compressed(tmp, **{k: getattr(self, k) for k in _ARRAYS}, meta=json.dumps(meta))
+        os.replace(tmp, path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "SimResult":
+        """Read a file written by :meth:`save`."""
+        path = Path(path)
+        if not path.is_file():
+            raise HexkitError(f"result file not found: {path}")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                arrays = {k: z[k] for k in _ARRAYS}
+                meta = json.loads(str(z["meta"]))
+        except (KeyError, ValueError, OSError) as exc:
+            raise HexkitError(f"{path}: not a hexkit result file ({exc})") from None
+        return cls(scenario=meta.get("scenario", "?"), dt=float(meta.get("dt_s", 0.0)), **arrays,
+                   diverged=bool(meta.get("diverged", False)), message=meta.get("message", ""),
+                   wall_time=float(meta.get("wall_time_s", 0.0)), meta=meta)
+
+
+class Simulation:
+    """A closed-loop run that can be stepped sample by sample (the viewer) or run whole.
+
+    Args:
+        hexapod: The true plant model.
+        controller: Any :class:`hexkit.controllers.Controller`.
+        trajectory: Platform reference.
+        rate_hz: Control rate [Hz]; the plant takes one RK4 step per period.
+        sensor: Leg-length sensor model.
+        friction: Joint friction of the true plant (None: frictionless).
+        divergence_limit: Leg error [m] beyond which the run counts as diverged.
+    """
+
+    def __init__(self, hexapod: HexapodModel, controller: Controller, trajectory: Trajectory,
+                 rate_hz: float = 1000.0, sensor: SensorParams = SensorParams(),
+                 friction: FrictionParams | None = None, divergence_limit: float = 0.1,
+                 name: str = "custom", meta: dict | None = None):
+        if not (np.isfinite(rate_hz) and rate_hz > 0):
+            raise ParameterError("rate_hz", f"must be finite and > 0, got {rate_hz!r}")
+        if not (np.isfinite(divergence_limit) and divergence_limit > 0):
+            raise ParameterError("divergence_limit", f"must be finite and > 0, got {divergence_limit!r}")
+        self.hexapod, self.controller, self.trajectory = hexapod, controller, trajectory
+        self.dt = 1.0 / rate_hz
+        self.sensor_params = sensor
+        self.plant = ConstrainedDynamics(hexapod, friction)
+        self.divergence_limit = divergence_limit
+        self.name, self.meta = name, dict(meta or {})
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to t = 0 on the reference."""
+        self.k = 0
+        pose, twist, _ = platform_reference(self.hexapod, self.trajectory, 0.0)
+        self.x = state_from_pose(pose, twist)
+        L, Ld, Ldd, _ = leg_reference(self.hexapod, self.trajectory, 0.0)
+        acc = self.plant.accelerations(pose, twist, np.zeros(6))
+        self.F = np.linalg.solve(self.plant.effectiveness(), Ldd - acc.leg)
+        self.sensor = LegSensor(self.sensor_params, self.dt)
+        self.sensor.reset(L, Ld, Ldd)
+        self.controller.reset(self.F)
+
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    def set_controller(self, controller: Controller) -> None:
+        """Swap the controller mid-run (it starts from the forces currently held)."""
+        controller.reset(self.F)
+        self.controller = controller
+
+    def step(self, reference: ReferenceSample | None = None) -> Sample:
+        """Measure, control, and advance the plant by one period.
+
+        Raises:
+            DivergenceError: non-finite values, a leg outside the stroke, or a leg error above
+                ``divergence_limit`` (the state is left at the last good sample).
+        """
+        t = self.t
+        h = self.hexapod
+        if reference is None:
+            L_d, Ld_d, Ldd_d, ref_pose = leg_reference(h, self.trajectory, t)
+            reference = ReferenceSample(t, L_d, Ld_d, Ldd_d, ref_pose)
+        pose, twist = state_to_pose_twist(self.x)
+        legs = inverse_kinematics(h, pose, check_stroke=False)
+        L = legs.lengths
+        Ld = leg_jacobian(legs).T @ twist.vector()
+        Ldd = None
+        if self.sensor_params.acceleration == "true":
+            Ldd = self.plant.accelerations(pose, twist, self.F).leg
+        err = np.abs(reference.L - L)
+        g = h.geometry
+        out = (L < g.min_length) | (L > g.max_length)
+        if not np.all(np.isfinite(L)) or out.any() or err.max() > self.divergence_limit:
+            if out.any():
+                i = int(np.flatnonzero(out)[0])
+                why = f"leg {i} length {L[i]:.4f} m left the stroke"
+            elif not np.all(np.isfinite(L)):
+                why = "non-finite state"
+            else:
+                why = f"leg error {err.max() * 1e3:.1f} mm above the {self.divergence_limit * 1e3:.0f} mm limit"
+            raise DivergenceError(f"diverged at t = {t:.4f} s: {why}", t)
+        meas = self.sensor.measure(t, L, Ld, Ldd, pose)
+        F = np.asarray(self.controller.step(meas, reference), dtype=float)
+        if not np.all(np.isfinite(F)):
+            raise DivergenceError(f"diverged at t = {t:.4f} s: controller returned non-finite forces", t)
+        try:
+            x_next = self.plant.step(self.x, F, self.dt, t)
+        except HexkitError as exc:
+            raise DivergenceError(f"diverged at t = {t:.4f} s: {exc}", t) from None
+        residual = self.plant.closure_residual()
+        self.F, self.x = F, x_next
+        self.k += 1
+        return Sample(t, L, Ld, reference.L, reference.Ld, F, pose, twist, reference.pose, residual)
+
+    def run(self, duration: float, progress: bool = False, raise_on_divergence: bool = False) -> SimResult:
+        """Run ``duration`` [s] from the current state; checks the whole reference against the
+        stroke before the first step.
+
+        Raises:
+            StrokeError: the reference leaves the stroke (before anything runs).
+            DivergenceError: only with ``raise_on_divergence``; its ``result`` holds the log.
+        """
+        if not (np.isfinite(duration) and duration > 0):
+            raise ParameterError("duration", f"must be finite and > 0, got {duration!r}")
+        n = int(round(duration / self.dt))
+        times = (self.k + np.arange(n)) * self.dt
+        ref = sample_leg_reference(self.hexapod, self.trajectory, times)
+        log = {k: np.zeros((n,) + s) for k, s in (
+            ("L", (6,)), ("Ldot", (6,)), ("L_ref", (6,)), ("Ldot_ref", (6,)), ("F", (6,)),
+            ("platform_position", (3,)), ("platform_quat_xyzw", (4,)), ("platform_velocity", (3,)),
+            ("platform_omega", (3,)), ("closure_residual", ()))}
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n, desc=self.name, unit="step", leave=False, mininterval=0.5)
+        diverged, message, done = False, "", 0
+        start = time.perf_counter()
+        for i in range(n):
+            x = self.x
+            try:
+                s = self.step(ReferenceSample(times[i], ref.L[i], ref.Ld[i], ref.Ldd[i], Pose(ref.position[i], ref.rotation[i])))
+            except DivergenceError as exc:
+                diverged, message = True, str(exc)
+                break
+            log["L"][i], log["Ldot"][i], log["L_ref"][i], log["Ldot_ref"][i], log["F"][i] = s.L, s.Ld, s.L_ref, s.Ld_ref, s.F
+            log["platform_position"][i], log["platform_quat_xyzw"][i] = x[:3], x[3:7] / np.linalg.norm(x[3:7])
+            log["platform_velocity"][i], log["platform_omega"][i] = x[7:10], x[10:13]
+            log["closure_residual"][i] = s.residual
+            done = i + 1
+            if bar is not None:
+                bar.update(1)
+        wall = time.perf_counter() - start
+        if bar is not None:
+            bar.close()
+        from . import __version__
+
+        meta = dict(self.meta, controller=getattr(self.controller, "name", type(self.controller).__name__),
+                    rate_hz=1.0 / self.dt, hexkit_version=__version__, urdf=str(self.hexapod.urdf_path))
+        result = SimResult(self.name, self.dt, times[:done], *(log[k][:done] for k in _ARRAYS[1:]),
+                           diverged=diverged, message=message, wall_time=wall, meta=meta)
+        if diverged and raise_on_divergence:
+            raise DivergenceError(message, float(times[done]) if done < n else float(times[-1]), result)
+        return result

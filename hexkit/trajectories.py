@@ -1,0 +1,278 @@
+"""Reference motions of the platform and their leg-space images.
+
+A trajectory gives the platform offset from neutral ``[x, y, z, roll, pitch, yaw]`` [m, rad] and
+its first two time derivatives, analytically. :func:`platform_reference` turns that into a pose,
+a twist and an acceleration in the base frame (z-y-x Euler kinematics), and
+:func:`leg_reference` into leg lengths L_d, rates L_dot_d = H^T x_dot and accelerations
+L_ddot_d = H^T x_ddot + U (Eqs. 7-8).
+
+Every reference here starts *on* the trajectory: the simulation places the plant on the
+reference pose and twist at t = 0 (no start-up transient), as the paper's figures suggest.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+from .errors import HexkitError, ParameterError, StrokeError
+from .kinematics import Pose, Twist, euler_to_rotation, inverse_kinematics, leg_jacobian, leg_velocity_product
+from .model import HexapodModel
+
+__all__ = [
+    "Circle",
+    "FilteredStep",
+    "LegReference",
+    "PoseSeries",
+    "Sine",
+    "Trajectory",
+    "leg_reference",
+    "platform_reference",
+    "sample_leg_reference",
+]
+
+_DOFS = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+class Trajectory(Protocol):
+    """A platform reference: offset from neutral and its derivatives, each shape (6,)."""
+
+    def offset(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(offset, offset_dot, offset_ddot) at time ``t`` [s]; units [m, rad], per s, per s^2."""
+        ...
+
+
+def _check_finite(obj, names):
+    for n in names:
+        v = getattr(obj, n)
+        if not (isinstance(v, (int, float)) and math.isfinite(v)):
+            raise ParameterError(n, f"must be a finite number, got {v!r}")
+
+
+@dataclass(frozen=True)
+class Circle:
+    """The paper's motion: the platform origin on a horizontal circle about neutral.
+
+    Position offset (r cos wt, r sin wt, 0), w = 2 pi / period, attitude constant.
+
+    Attributes:
+        radius: [m] (paper: 0.5). period: [s] (paper: 5).
+    """
+
+    radius: float = 0.5
+    period: float = 5.0
+
+    def __post_init__(self):
+        _check_finite(self, ("radius", "period"))
+        if self.period <= 0:
+            raise ParameterError("period", f"must be > 0, got {self.period}")
+
+    def offset(self, t):
+        w = 2 * math.pi / self.period
+        c, s = math.cos(w * t), math.sin(w * t)
+        r = self.radius
+        z = np.zeros(6)
+        p, v, a = z.copy(), z.copy(), z.copy()
+        p[:2] = r * c, r * s
+        v[:2] = -r * w * s, r * w * c
+        a[:2] = -r * w * w * c, -r * w * w * s
+        return p, v, a
+
+
+@dataclass(frozen=True)
+class Sine:
+    """A sine on one degree of freedom: offset[dof] = amplitude sin(2 pi f t + phase).
+
+    Attributes:
+        dof: One of x, y, z, roll, pitch, yaw. amplitude: [m] or [rad]. frequency: [Hz].
+        phase: [rad].
+    """
+
+    dof: str = "z"
+    amplitude: float = 0.1
+    frequency: float = 0.5
+    phase: float = 0.0
+
+    def __post_init__(self):
+        if self.dof not in _DOFS:
+            raise ParameterError("dof", f"must be one of {_DOFS}, got {self.dof!r}")
+        _check_finite(self, ("amplitude", "frequency", "phase"))
+
+    def offset(self, t):
+        i = _DOFS.index(self.dof)
+        w = 2 * math.pi * self.frequency
+        p, v, a = np.zeros(6), np.zeros(6), np.zeros(6)
+        arg = w * t + self.phase
+        p[i] = self.amplitude * math.sin(arg)
+        v[i] = self.amplitude * w * math.cos(arg)
+        a[i] = -self.amplitude * w * w * math.sin(arg)
+        return p, v, a
+
+
+@dataclass(frozen=True)
+class FilteredStep:
+    """A step on one DOF through a critically damped second-order filter of natural frequency
+    2 pi ``bandwidth``: A (1 - (1 + w tau) e^{-w tau}), tau = t - t_step >= 0.
+
+    Attributes:
+        dof: DOF name. amplitude: [m] or [rad]. t_step: [s]. bandwidth: [Hz].
+    """
+
+    dof: str = "z"
+    amplitude: float = 0.05
+    t_step: float = 0.5
+    bandwidth: float = 1.0
+
+    def __post_init__(self):
+        if self.dof not in _DOFS:
+            raise ParameterError("dof", f"must be one of {_DOFS}, got {self.dof!r}")
+        _check_finite(self, ("amplitude", "t_step", "bandwidth"))
+        if self.bandwidth <= 0:
+            raise ParameterError("bandwidth", f"must be > 0, got {self.bandwidth}")
+
+    def offset(self, t):
+        p, v, a = np.zeros(6), np.zeros(6), np.zeros(6)
+        tau = t - self.t_step
+        if tau > 0:
+            i = _DOFS.index(self.dof)
+            w = 2 * math.pi * self.bandwidth
+            e = math.exp(-w * tau)
+            A = self.amplitude
+            p[i] = A * (1 - (1 + w * tau) * e)
+            v[i] = A * w * w * tau * e
+            a[i] = A * w * w * (1 - w * tau) * e
+        return p, v, a
+
+
+class PoseSeries:
+    """A 6-DOF pose time series, interpolated by a C2 cubic spline (so velocities and
+    accelerations exist and are continuous); held constant outside its time span.
+
+    Args:
+        t: Sample times, strictly increasing, shape (N,), [s], N >= 4.
+        offsets: ``[x, y, z, roll, pitch, yaw]`` per sample relative to neutral, (N, 6), z-up.
+    """
+
+    def __init__(self, t, offsets):
+        from scipy.interpolate import CubicSpline
+
+        t = np.asarray(t, dtype=float)
+        offsets = np.asarray(offsets, dtype=float)
+        if t.ndim != 1 or offsets.shape != (t.size, 6):
+            raise HexkitError(f"pose series needs t (N,) and offsets (N, 6), got {t.shape} and {offsets.shape}")
+        if t.size < 4:
+            raise HexkitError(f"pose series needs at least 4 samples, got {t.size}")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(offsets))):
+            raise HexkitError("pose series contains non-finite values")
+        if np.any(np.diff(t) <= 0):
+            k = int(np.flatnonzero(np.diff(t) <= 0)[0])
+            raise HexkitError(f"pose series times must increase strictly (row {k + 1}: t = {t[k + 1]})")
+        self.t0, self.t1 = float(t[0]), float(t[-1])
+        self._spline = CubicSpline(t, offsets, axis=0, bc_type="natural")
+
+    def offset(self, t):
+        tc = min(max(t, self.t0), self.t1)
+        s = self._spline
+        p = s(tc)
+        if tc != t:
+            return p, np.zeros(6), np.zeros(6)
+        return p, s(tc, 1), s(tc, 2)
+
+    @classmethod
+    def from_csv(cls, path: str | Path, srs_frame: bool = False) -> "PoseSeries":
+        """Read ``t,x,y,z,roll,pitch,yaw`` [s, m, rad] from a CSV file with that header.
+
+        Args:
+            srs_frame: the file uses the SRS z-down convention (x forward, y right, z down);
+                it is converted to the project's z-up frame (y, z, pitch and yaw change sign).
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise HexkitError(f"reference file not found: {path}")
+        with path.open(newline="") as fh:
+            reader = csv.DictReader(fh)
+            header = [h.strip() for h in (reader.fieldnames or [])]
+            missing = [c for c in ("t",) + _DOFS if c not in header]
+            if missing:
+                raise HexkitError(f"{path}: missing column(s) {', '.join(missing)}; header must be t,x,y,z,roll,pitch,yaw")
+            rows = []
+            for n, row in enumerate(reader, start=2):
+                row = {k.strip(): v for k, v in row.items() if k is not None}
+                try:
+                    rows.append([float(row[c]) for c in ("t",) + _DOFS])
+                except (TypeError, ValueError):
+                    raise HexkitError(f"{path}: line {n}: not a number in {row}") from None
+        data = np.array(rows, dtype=float).reshape(-1, 7)
+        offsets = data[:, 1:]
+        if srs_frame:
+            offsets = offsets * np.array([1, -1, -1, 1, -1, -1])
+        return cls(data[:, 0], offsets)
+
+
+def platform_reference(hexapod: HexapodModel, trajectory: Trajectory, t: float):
+    """Platform pose, twist and acceleration [c_ddot; omega_dot] (6,) at ``t``, base frame."""
+    p, v, a = trajectory.offset(t)
+    g = hexapod.geometry
+    roll, pitch, yaw = p[3:]
+    R = euler_to_rotation(roll, pitch, yaw) @ g.neutral_rotation
+    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    # omega = E(angles) @ angle rates for R = Rz(yaw) Ry(pitch) Rx(roll), base frame.
+    E = np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
+    dr, dp, dy = v[3:]
+    dE = np.array([[-sy * dy * cp - cy * sp * dp, -cy * dy, 0.0],
+                   [cy * dy * cp - sy * sp * dp, -sy * dy, 0.0],
+                   [-cp * dp, 0.0, 0.0]])
+    omega = E @ v[3:]
+    alpha = E @ a[3:] + dE @ v[3:]
+    del cr, sr, dr
+    pose = Pose(g.neutral_position + p[:3], R)
+    return pose, Twist(v[:3].copy(), omega), np.concatenate([a[:3], alpha])
+
+
+class LegReference(NamedTuple):
+    """Leg-space reference at one or many samples.
+
+    Attributes:
+        t: Times, (N,), [s]. L, Ld, Ldd: lengths, rates, accelerations, (N, 6), [m, m/s, m/s^2].
+        position: Platform origin, (N, 3), [m]. rotation: Platform rotation, (N, 3, 3).
+    """
+
+    t: np.ndarray
+    L: np.ndarray
+    Ld: np.ndarray
+    Ldd: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+
+
+def leg_reference(hexapod: HexapodModel, trajectory: Trajectory, t: float, check_stroke: bool = True):
+    """(L_d, L_dot_d, L_ddot_d, pose) at time ``t``; raises :class:`StrokeError` naming the time."""
+    pose, twist, acc = platform_reference(hexapod, trajectory, t)
+    legs = inverse_kinematics(hexapod, pose, check_stroke=check_stroke, time=t)
+    H = leg_jacobian(legs)
+    Ld = H.T @ twist.vector()
+    Ldd = H.T @ acc + leg_velocity_product(legs, twist)
+    return legs.lengths, Ld, Ldd, pose
+
+
+def sample_leg_reference(hexapod: HexapodModel, trajectory: Trajectory, t: np.ndarray) -> LegReference:
+    """Leg references at all sample times, checking the whole run against the stroke first.
+
+    Raises:
+        StrokeError: the first sample whose pose puts a leg outside the stroke (time, leg, length).
+    """
+    n = len(t)
+    L, Ld, Ldd = np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
+    pos, rot = np.empty((n, 3)), np.empty((n, 3, 3))
+    for k, tk in enumerate(t):
+        try:
+            L[k], Ld[k], Ldd[k], pose = leg_reference(hexapod, trajectory, float(tk))
+        except StrokeError as exc:
+            raise StrokeError(exc.leg, exc.length, exc.stroke, float(tk)) from None
+        pos[k], rot[k] = pose
+    return LegReference(np.asarray(t, dtype=float), L, Ld, Ldd, pos, rot)
