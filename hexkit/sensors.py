@@ -92,8 +92,9 @@ class LegSensor:
         """Seed the history as if the legs had moved with (Ld0, Ldd0) before t = 0."""
         self._rng = np.random.default_rng(self.params.seed)
         dt = self.dt
-        n = 3 + self.params.delay_samples
-        self._hist = [self._corrupt(L0 - j * dt * Ld0 + 0.5 * (j * dt) ** 2 * Ldd0) for j in range(n - 1, -1, -1)]
+        # The samples before t = 0 (the one at t = 0 arrives with the first measure()).
+        n = 2 + self.params.delay_samples
+        self._hist = [self._corrupt(L0 - j * dt * Ld0 + 0.5 * (j * dt) ** 2 * Ldd0) for j in range(n, 0, -1)]
 
     def _corrupt(self, L: np.ndarray) -> np.ndarray:
         p = self.params
@@ -111,7 +112,8 @@ class LegSensor:
             return Measurement(t, L.copy(), Ld.copy(), Ldd.copy(), pose)
         h = self._hist
         h.append(self._corrupt(L))
-        del h[0]
+        if len(h) > 3 + self.params.delay_samples:
+            del h[0]
         d = self.params.delay_samples
         y0, y1, y2 = h[-1 - d], h[-2 - d], h[-3 - d]
         dt = self.dt

@@ -149,17 +149,15 @@ def test_pose_outside_stroke_raises_naming_leg(hexapod):
 
 
 def test_single_leg_outside_stroke_is_named(hexapod):
-    """A pose where only some legs are too short names the first such leg, not leg 0."""
-    pose = pose_from_offset(hexapod, [0, 0, -0.2, 0.0, 0.0, 0.0])
-    legs0 = inverse_kinematics(hexapod, pose).lengths
-    # roll about x lowers the +y side: find a roll that drives legs below 2.131 m there only
-    pose = pose_from_offset(hexapod, [0, 0, -0.2, 0.12, 0.0, 0.0])
+    """When only some legs leave the stroke, StrokeError names the first of them (here leg 4,
+    the -y side lowered by a roll), not leg 0; configuration() raises the same."""
+    pose = pose_from_offset(hexapod, [0, 0, -0.52, 0.15, 0.0, 0.0])
     legs = inverse_kinematics(hexapod, pose, check_stroke=False).lengths
     short = np.flatnonzero(legs < 2.131)
-    assert legs0.min() > 2.131 and 0 < short.size < 6 and short[0] != 0
-    with pytest.raises(hk.StrokeError, match=rf"^leg {short[0]} length {legs[short[0]]:.4f} m"):
+    assert list(short) == [4, 5], f"test pose no longer has only legs 4, 5 short: {legs}"
+    with pytest.raises(hk.StrokeError, match=rf"^leg 4 length {legs[4]:.4f} m is outside"):
         inverse_kinematics(hexapod, pose)
-    with pytest.raises(hk.StrokeError, match=rf"^leg {short[0]} "):
+    with pytest.raises(hk.StrokeError, match=r"^leg 4 "):
         configuration(hexapod, pose)
 
 
@@ -216,30 +214,37 @@ def test_leg_acceleration_matches_second_difference_of_lengths(hexapod, poses, t
         assert_allclose(leg_jacobian(legs).T @ acc + leg_velocity_product(legs, tw), fd, rtol=0, atol=1e-5)
 
 
+def _rotated_about_base_z(pose: Pose, angle: float) -> Pose:
+    """The pose of the whole mechanism turned by ``angle`` [rad] about base z: c <- Rz c and
+    R <- Rz R Rz^T. (The platform frame turns with the joint layout, so the upper joint of leg
+    i lands on the rotated place of joint i; R <- Rz R alone would yaw the platform by 120 deg
+    relative to the base, which is not a symmetry: legs would reach 4 m.)"""
+    Rz = euler_to_rotation(0.0, 0.0, angle)
+    return Pose(Rz @ pose.position, Rz @ pose.rotation @ Rz.T)
+
+
 def test_yaw_by_120_degrees_permutes_leg_lengths(hexapod, poses):
-    """Rotating a whole pose by +120 deg about base z (c <- Rz c, R <- Rz R) gives leg i + 2 the
-    length leg i had (the SRS joint layout is 120-degree symmetric), to 1e-12 m."""
-    Rz = euler_to_rotation(0.0, 0.0, 2 * math.pi / 3)
+    """Turning a pose by +120 deg about base z gives leg i + 2 the length leg i had (the SRS
+    joint layout is 120-degree symmetric), to 1e-12 m, at 50 random poses."""
     perm = (np.arange(6) + 2) % 6
     rng = np.random.default_rng(15)
     for pose in poses(hexapod, rng, 50):
         L = inverse_kinematics(hexapod, pose).lengths
-        L_rot = inverse_kinematics(hexapod, Pose(Rz @ pose.position, Rz @ pose.rotation)).lengths
+        L_rot = inverse_kinematics(hexapod, _rotated_about_base_z(pose, 2 * math.pi / 3)).lengths
         assert_allclose(L_rot[perm], L, rtol=0, atol=1e-12)
 
 
-def test_pure_yaw_at_neutral_rotates_by_120_not_60(hexapod):
-    """Control for the symmetry test: a 60-degree yaw is not a symmetry (leg lengths change by
-    far more than the tolerance), so the permutation test can fail."""
-    Rz = euler_to_rotation(0.0, 0.0, math.pi / 3)
+def test_yaw_by_60_degrees_is_not_a_symmetry(hexapod):
+    """Control for the symmetry test: turning by 60 deg is not a symmetry (leg lengths change by
+    far more than the tolerance under any cyclic relabelling), so the permutation test can fail."""
     pose = pose_from_offset(hexapod, [0.1, 0.05, 0.0, 0.05, 0.0, 0.0])
     L = inverse_kinematics(hexapod, pose, check_stroke=False).lengths
-    L_rot = inverse_kinematics(hexapod, Pose(Rz @ pose.position, Rz @ pose.rotation), check_stroke=False).lengths
-    perm = (np.arange(6) + 1) % 6
-    assert np.abs(L_rot[perm] - L).max() > 1e-2
+    L_rot = inverse_kinematics(hexapod, _rotated_about_base_z(pose, math.pi / 3), check_stroke=False).lengths
+    for shift in range(6):
+        assert np.abs(L_rot[(np.arange(6) + shift) % 6] - L).max() > 1e-2
 
 
-def test_euler_round_trip(poses, hexapod):
+def test_euler_round_trip():
     """rotation_to_euler inverts euler_to_rotation (z-y-x) for angles within +-0.5 rad."""
     rng = np.random.default_rng(16)
     for _ in range(50):
@@ -247,7 +252,7 @@ def test_euler_round_trip(poses, hexapod):
         assert_allclose(rotation_to_euler(euler_to_rotation(*rpy)), rpy, rtol=0, atol=1e-14)
     # z-y-x order: R = Rz(yaw) Ry(pitch) Rx(roll)
     r, p, y = 0.1, -0.2, 0.3
-    assert_allclose(euler_to_rotation(r, p, y), pin.exp3([0, 0, y]) @ pin.exp3([0, p, 0]) @ pin.exp3([r, 0, 0]),
+    assert_allclose(euler_to_rotation(r, p, y), pin.exp3(np.array([0, 0, y])) @ pin.exp3(np.array([0, p, 0])) @ pin.exp3(np.array([r, 0, 0])),
                     rtol=0, atol=1e-15)
 
 

@@ -1,0 +1,90 @@
+"""``hexkit simulate --scenario NAME [--duration S] [--json FILE] [--out FILE.npz] [--plot FILE.png]
+[--reference FILE.csv [--srs-frame]]``: run one scenario and report it.
+
+Exit 0 on a completed run, 1 when the run diverged (the data logged so far is still written),
+2 on bad input.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("simulate", help="run one closed-loop scenario")
+    p.add_argument("--scenario", required=True, help="scenario name (see 'hexkit scenarios')")
+    p.add_argument("--duration", type=float, help="run length [s] (default: the scenario's)")
+    p.add_argument("--rate", type=float, help="control rate [Hz] (default: the scenario's, 1000)")
+    p.add_argument("--mass-scale", type=float, help="controller's platform mass / true mass")
+    p.add_argument("--reference", metavar="FILE.csv",
+                   help="pose time series t,x,y,z,roll,pitch,yaw [s, m, rad] relative to neutral")
+    p.add_argument("--srs-frame", action="store_true", help="--reference is in the SRS z-down frame")
+    p.add_argument("--json", metavar="FILE", help="write the JSON summary")
+    p.add_argument("--out", metavar="FILE.npz", help="write the time histories")
+    p.add_argument("--plot", metavar="FILE.png", help="write the tracking figure")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def write_json(path: str | Path, obj) -> None:
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=2) + "\n")
+    tmp.replace(path)
+
+
+def run_scenario(scenario, hexapod, duration: float, progress: bool):
+    """Run and return the SimResult (divergence is reported in the result, not raised)."""
+    sim = scenario.simulation(hexapod)
+    return sim.run(duration, progress=progress)
+
+
+def print_table(summaries: list[dict], file=sys.stdout) -> None:
+    head = f"{'scenario':<20} {'max err [mm]':>12} {'rms err [mm]':>12} {'max F [kN]':>10} {'closure [m]':>11} {'wall [s]':>8}  status"
+    print(head, file=file)
+    print("-" * len(head), file=file)
+    for s in summaries:
+        status = "DIVERGED" if s["diverged"] else "ok"
+        print(f"{s['scenario']:<20} {1e3 * s['max_abs_leg_error_m']:>12.4f} {1e3 * s['rms_leg_error_m']:>12.4f} "
+              f"{1e-3 * s['max_abs_force_N']:>10.2f} {s['max_closure_residual_m']:>11.1e} {s['wall_time_s']:>8.2f}  {status}",
+              file=file)
+
+
+def run(args) -> int:
+    from .. import load
+    from ..errors import ParameterError
+    from ..scenarios import get_scenario
+    from ..trajectories import PoseSeries
+
+    scenario = get_scenario(args.scenario)
+    changes = {}
+    for opt, key in ((args.duration, "duration"), (args.rate, "rate_hz"), (args.mass_scale, "mass_scale")):
+        if opt is not None:
+            if not (math.isfinite(opt) and opt > 0):
+                raise ParameterError(key, f"must be a finite number > 0, got {opt}")
+            changes[key] = opt
+    if args.srs_frame and not args.reference:
+        raise ParameterError("--srs-frame", "only applies together with --reference")
+    if args.reference:
+        series = PoseSeries.from_csv(args.reference, srs_frame=args.srs_frame)
+        changes["trajectory"] = series
+        changes.setdefault("duration", series.t1 - 0.0 if series.t1 > 0 else 1.0)
+    scenario = scenario.replace(**changes)
+    hexapod = load()
+    result = run_scenario(scenario, hexapod, scenario.duration, progress=not args.no_progress)
+    summary = result.summary()
+    print_table([summary])
+    if result.diverged:
+        print(f"hexkit simulate: {result.message} (data up to then kept)", file=sys.stderr)
+    if args.out:
+        result.save(args.out)
+    if args.json:
+        write_json(args.json, summary)
+    if args.plot:
+        from ..plots import plot_tracking
+
+        plot_tracking(result, args.plot)
+    return 1 if result.diverged else 0
