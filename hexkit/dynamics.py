@@ -21,6 +21,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from ._fastmath import cross3
 from .errors import HexkitError
 from .kinematics import Pose, Twist, configuration
 from .model import HexapodModel
@@ -61,12 +62,7 @@ def state_from_pose(pose: Pose, twist: Twist | None = None) -> np.ndarray:
 
 def state_to_pose_twist(x: np.ndarray) -> tuple[Pose, Twist]:
     """Inverse of :func:`state_from_pose` (the quaternion need not be normalised)."""
-    qx, qy, qz, qw = x[3:7] / np.linalg.norm(x[3:7])
-    R = np.array([
-        [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw)],
-        [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw)],
-        [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy)],
-    ])
+    R = pin.Quaternion(x[3:7]).normalized().matrix()  # the 4-vector is xyzw
     return Pose(x[0:3], R), Twist(x[7:10], x[10:13])
 
 
@@ -128,7 +124,7 @@ class ConstrainedDynamics:
         a = pin.constraintDynamics(h.model, ws.data, q, v, tau, h.constraint_models, ws.constraint_datas, ws.prox)
         j = h.ff_idx_v
         R = pose.rotation
-        lin = R @ (a[j:j + 3] + np.cross(v[j + 3:j + 6], v[j:j + 3]))
+        lin = R @ (a[j:j + 3] + cross3(v[j + 3:j + 6], v[j:j + 3]))
         ang = R @ a[j + 3:j + 6]
         return PlantAcceleration(lin, ang, a[h.act_idx_v].copy(), q, v)
 
@@ -147,7 +143,12 @@ class ConstrainedDynamics:
         """Time derivative of the plant state vector (13,)."""
         pose, twist = state_to_pose_twist(x)
         acc = self.accelerations(pose, twist, forces)
-        return np.concatenate([twist.velocity, _quat_derivative(x[3:7], twist.omega), acc.linear, acc.angular])
+        out = np.empty(13)
+        out[0:3] = twist.velocity
+        out[3:7] = _quat_derivative(x[3:7], twist.omega)
+        out[7:10] = acc.linear
+        out[10:13] = acc.angular
+        return out
 
     def step(self, x: np.ndarray, forces: np.ndarray | Callable[[float, np.ndarray], np.ndarray],
              dt: float, t: float = 0.0) -> np.ndarray:

@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from ._fastmath import cross_rows, skew
 from .errors import ConvergenceError, SingularPoseError, StrokeError
 from .model import HexapodModel
 
@@ -103,6 +104,11 @@ def pose_from_offset(hexapod: HexapodModel, offset) -> Pose:
     return Pose(g.neutral_position + offset[:3], euler_to_rotation(*offset[3:]) @ g.neutral_rotation)
 
 
+def _to_leg_frames(hexapod: HexapodModel, vectors: np.ndarray) -> np.ndarray:
+    """Express one vector per leg, (6, 3) in the base frame, in that leg's lower gimbal frame."""
+    return (hexapod.geometry.leg_frames_transpose_block @ vectors.reshape(18)).reshape(6, 3)
+
+
 def inverse_kinematics(hexapod: HexapodModel, pose: Pose, check_stroke: bool = True,
                        time: float | None = None) -> LegKinematics:
     """Analytic inverse kinematics, Eq. (2): S_i = c + R p_i - b_i.
@@ -111,69 +117,82 @@ def inverse_kinematics(hexapod: HexapodModel, pose: Pose, check_stroke: bool = T
         StrokeError: a leg leaves its actuator stroke (when ``check_stroke``).
     """
     g = hexapod.geometry
-    arms = pose.rotation @ g.upper_joints.T  # (3, 6)
-    arms = arms.T
-    upper = pose.position + arms
+    arms = g.upper_joints @ pose.rotation.T
+    upper = arms + pose.position
     S = upper - g.lower_joints
-    L = np.sqrt(np.einsum("ij,ij->i", S, S))
+    L = np.sqrt((S * S).sum(axis=1))
     if check_stroke:
         bad = np.flatnonzero((L < g.min_length) | (L > g.max_length) | ~np.isfinite(L))
         if bad.size:
             i = int(bad[0])
             raise StrokeError(i, float(L[i]), (float(g.min_length[i]), float(g.max_length[i])), time)
     s = S / L[:, None]
-    local = np.einsum("nji,nj->ni", g.leg_frames, s)  # s in each lower gimbal frame
-    angles = np.stack([np.arctan2(-local[:, 1], local[:, 2]), np.arcsin(np.clip(local[:, 0], -1, 1))], axis=1)
+    local = _to_leg_frames(hexapod, s)
+    angles = np.empty((6, 2))
+    angles[:, 0] = np.arctan2(-local[:, 1], local[:, 2])
+    angles[:, 1] = np.arcsin(np.clip(local[:, 0], -1.0, 1.0))
     return LegKinematics(L, s, upper, arms, angles)
 
 
 def leg_jacobian(legs: LegKinematics) -> np.ndarray:
     """H = [s_i; (R p_i) x s_i], shape (6, 6), column i for leg i (Eqs. 6-7): L_dot = H^T x_dot."""
-    return np.vstack([legs.units.T, np.cross(legs.arms, legs.units).T])
+    return np.vstack([legs.units.T, cross_rows(legs.arms, legs.units).T])
 
 
 def leg_velocity_product(legs: LegKinematics, twist: Twist) -> np.ndarray:
     """U = H_dot^T x_dot of Eq. (8): the leg accelerations at zero platform acceleration, (6,), [m/s^2]."""
-    w = twist.omega
-    qd = twist.velocity + np.cross(w, legs.arms)
-    Ld = legs.units @ twist.velocity + np.cross(legs.arms, legs.units) @ w
+    W = skew(twist.omega)
+    qd = twist.velocity + legs.arms @ W.T
+    Ld = np.einsum("ij,ij->i", legs.units, qd)
     sd = (qd - Ld[:, None] * legs.units) / legs.lengths[:, None]
-    centripetal = np.cross(w, np.cross(w, legs.arms))
+    centripetal = legs.arms @ (W @ W).T
     return np.einsum("ij,ij->i", legs.units, centripetal) + legs.lengths * np.einsum("ij,ij->i", sd, sd)
 
 
 def configuration(hexapod: HexapodModel, pose: Pose, twist: Twist | None = None,
-                  check_stroke: bool = True) -> tuple[np.ndarray, np.ndarray]:
+                  check_stroke: bool = True, legs: LegKinematics | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Closed tree configuration (q, v) of Pinocchio's model for a platform pose and twist.
+
+    This runs at every plant evaluation (four times per 1 kHz step), so it avoids allocation-
+    heavy numpy calls.
+
+    Args:
+        legs: The IK of ``pose`` if already computed.
 
     Returns:
         q: shape (nq,); v: shape (nv,) (zeros if ``twist`` is None). The free-flyer velocity is in
         the platform (LOCAL) frame, as Pinocchio defines it.
     """
-    legs = inverse_kinematics(hexapod, pose, check_stroke)
+    legs = legs or inverse_kinematics(hexapod, pose, check_stroke)
     q = np.empty(hexapod.nq)
     v = np.zeros(hexapod.nv)
     T = hexapod.T_world_ffjoint
-    R_local = T.rotation.T @ pose.rotation
     i = hexapod.ff_idx_q
-    q[i:i + 3] = T.rotation.T @ (pose.position - T.translation)
-    q[i + 3:i + 7] = pin.Quaternion(R_local).coeffs()  # xyzw
+    if hexapod.ffjoint_is_translation:
+        q[i:i + 3] = pose.position - T.translation
+        q[i + 3:i + 7] = pin.Quaternion(pose.rotation).coeffs()  # xyzw
+    else:
+        q[i:i + 3] = T.rotation.T @ (pose.position - T.translation)
+        q[i + 3:i + 7] = pin.Quaternion(T.rotation.T @ pose.rotation).coeffs()
     q[hexapod.u1_idx_q] = legs.gimbal_angles[:, 0]
     q[hexapod.u2_idx_q] = legs.gimbal_angles[:, 1]
     q[hexapod.act_idx_q] = legs.lengths
     if twist is not None:
         j = hexapod.ff_idx_v
-        v[j:j + 3] = pose.rotation.T @ twist.velocity
-        v[j + 3:j + 6] = pose.rotation.T @ twist.omega
-        w = twist.omega
-        qd = twist.velocity + np.cross(w, legs.arms)
-        Ld = np.einsum("ij,ij->i", legs.units, qd)
-        sd = (qd - Ld[:, None] * legs.units) / legs.lengths[:, None]
-        R0 = hexapod.geometry.leg_frames
-        sl = np.einsum("nji,nj->ni", R0, legs.units)
-        sdl = np.einsum("nji,nj->ni", R0, sd)
-        v[hexapod.u1_idx_v] = (-sdl[:, 1] * sl[:, 2] + sl[:, 1] * sdl[:, 2]) / (sl[:, 1] ** 2 + sl[:, 2] ** 2)
-        v[hexapod.u2_idx_v] = sdl[:, 0] / np.sqrt(1.0 - sl[:, 0] ** 2)
+        RT = pose.rotation.T
+        v[j:j + 3] = RT @ twist.velocity
+        v[j + 3:j + 6] = RT @ twist.omega
+        s, L = legs.units, legs.lengths
+        qd = twist.velocity + legs.arms @ skew(twist.omega).T
+        Ld = (s * qd).sum(axis=1)
+        sd = (qd - Ld[:, None] * s) / L[:, None]
+        sl = _to_leg_frames(hexapod, s)
+        sdl = _to_leg_frames(hexapod, sd)
+        s0, s1, s2 = sl.T
+        d0, d1, d2 = sdl.T
+        # d/dt of u1 = atan2(-s1, s2) and u2 = asin(s0), s in the gimbal frame.
+        v[hexapod.u1_idx_v] = (s1 * d2 - d1 * s2) / (s1 * s1 + s2 * s2)
+        v[hexapod.u2_idx_v] = d0 / np.sqrt(1.0 - s0 * s0)
         v[hexapod.act_idx_v] = Ld
     return q, v
 

@@ -13,6 +13,7 @@ frame of the hexapod (centre of the lower gimbal plane, z up).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from importlib import resources
@@ -62,6 +63,15 @@ class HexapodGeometry:
         """Height of the platform origin above the base origin at neutral in [m]."""
         return float(self.neutral_position[2])
 
+    @functools.cached_property
+    def leg_frames_transpose_block(self) -> np.ndarray:
+        """Block diagonal of the R0_i^T, shape (18, 18): maps stacked base-frame leg vectors to
+        their gimbal frames in one product (the hot path of the plant)."""
+        B = np.zeros((18, 18))
+        for i, R in enumerate(self.leg_frames):
+            B[3 * i:3 * i + 3, 3 * i:3 * i + 3] = R.T
+        return B
+
 
 @dataclass
 class HexapodModel:
@@ -104,6 +114,11 @@ class HexapodModel:
     u2_idx_q: np.ndarray = field(init=False)
     ff_idx_q: int = field(init=False)
     ff_idx_v: int = field(init=False)
+
+    @functools.cached_property
+    def ffjoint_is_translation(self) -> bool:
+        """Whether the free-flyer joint frame has the base orientation (true for the SRS)."""
+        return bool(np.allclose(self.T_world_ffjoint.rotation, np.eye(3), atol=0, rtol=0))
 
     def __post_init__(self) -> None:
         joints = self.model.joints
