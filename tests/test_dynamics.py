@@ -5,7 +5,6 @@ conservation and dissipation, and the RK4 integrator."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from numpy.testing import assert_allclose
 
 import hexkit as hk
@@ -108,7 +107,8 @@ def test_state_vector_round_trip(hexapod):
 # oscillates about neutral (about 1 cm) inside the stroke; the spring potential
 # 1/2 k (L - L0)^2 - F_static . (L - L0) is added to Pinocchio's kinetic + gravity energy.
 # This exercises gravity, the closures and the velocity-dependent terms all at once, unlike a
-# gravity-free free flight.
+# gravity-free free flight. Each 2 s run takes about 2 s, well inside the suite budget, so
+# neither is marked slow.
 
 _K_SPRING = 2e5  # [N/m] per leg: ~14 rad/s modes, periods ~0.4 s, so 2 s spans several periods
 _DT = 1e-3  # [s]
@@ -146,7 +146,6 @@ def _spring_run(hexapod, friction, duration):
     return np.array(E), max(K)
 
 
-@pytest.mark.slow
 def test_energy_conserved_without_friction(hexapod):
     """Unforced (spring-loaded) frictionless motion conserves kinetic + potential energy over
     2 s of RK4 at dt = 1 ms: |E - E0| < 1e-6 of the peak kinetic energy (a far stricter
@@ -158,14 +157,6 @@ def test_energy_conserved_without_friction(hexapod):
     assert drift < 1e-6 * K_max, f"energy drift {drift:.3e} J, peak kinetic energy {K_max:.3f} J"
 
 
-def test_energy_conserved_without_friction_fast(hexapod):
-    """Fast version of the 2 s test: over 0.3 s (most of one period), |E - E0| < 1e-6 of the
-    peak kinetic energy."""
-    E, K_max = _spring_run(hexapod, None, 0.3)
-    assert np.abs(E - E[0]).max() < 1e-6 * K_max
-
-
-@pytest.mark.slow
 def test_energy_decreases_with_friction(hexapod):
     """With FrictionParams() joint friction, the same motion loses energy at every RK4 step over
     2 s (each per-step change is negative), and loses a sizeable part of its kinetic energy."""
@@ -173,12 +164,6 @@ def test_energy_decreases_with_friction(hexapod):
     dE = np.diff(E)
     assert dE.max() < 0.0, f"energy rose by {dE.max():.3e} J at step {int(np.argmax(dE))}"
     assert E[0] - E[-1] > 0.3 * K_max
-
-
-def test_energy_decreases_with_friction_fast(hexapod):
-    """Fast version: over 0.3 s, the energy decreases at every step."""
-    E, _ = _spring_run(hexapod, hk.FrictionParams(), 0.3)
-    assert np.diff(E).max() < 0.0
 
 
 # --- integrator ----------------------------------------------------------------------------------
