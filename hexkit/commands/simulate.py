@@ -42,7 +42,8 @@ def run_scenario(scenario, hexapod, duration: float, progress: bool):
     return sim.run(duration, progress=progress)
 
 
-def print_table(summaries: list[dict], file=sys.stdout) -> None:
+def print_table(summaries: list[dict], file=None) -> None:
+    file = file or sys.stdout  # looked up at call time (tests capture stdout)
     head = f"{'scenario':<20} {'max err [mm]':>12} {'rms err [mm]':>12} {'max F [kN]':>10} {'closure [m]':>11} {'wall [s]':>8}  status"
     print(head, file=file)
     print("-" * len(head), file=file)

@@ -1,0 +1,97 @@
+"""The ``hexkit`` command: exit codes, outputs, and clear errors for bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hexkit.cli import main
+from hexkit.scenarios import SCENARIOS
+
+
+def test_scenarios_lists_every_preset(capsys):
+    """`hexkit scenarios` prints one line per scenario with its description."""
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    for name, s in SCENARIOS.items():
+        assert name in out and s.description in out
+
+
+def test_simulate_writes_json_npz_and_plot(tmp_path, capsys):
+    """`hexkit simulate` exits 0 and writes the JSON summary, the .npz log and the figure."""
+    j, o, p = tmp_path / "s.json", tmp_path / "s.npz", tmp_path / "s.png"
+    rc = main(["simulate", "--scenario", "paper-setpoint", "--duration", "0.1", "--json", str(j),
+               "--out", str(o), "--plot", str(p), "--no-progress"])
+    assert rc == 0
+    summary = json.loads(j.read_text())
+    assert summary["scenario"] == "paper-setpoint" and summary["steps"] == 100 and not summary["diverged"]
+    with np.load(o) as z:
+        assert z["L"].shape == (100, 6)
+    assert p.stat().st_size > 10_000
+    assert "max err [mm]" in capsys.readouterr().out
+
+
+def test_simulate_divergence_exits_1_and_keeps_data(tmp_path, capsys):
+    """A destabilising mass scale: exit code 1, 'diverged at t =' on stderr, data written."""
+    o, j = tmp_path / "d.npz", tmp_path / "d.json"
+    rc = main(["simulate", "--scenario", "paper-setpoint", "--mass-scale", "5", "--duration", "1",
+               "--out", str(o), "--json", str(j), "--no-progress"])
+    assert rc == 1
+    assert "diverged at t = " in capsys.readouterr().err
+    assert json.loads(j.read_text())["diverged"] is True
+    with np.load(o) as z:
+        assert 0 < z["t"].size < 1000
+
+
+def test_simulate_with_csv_reference(tmp_path):
+    """--reference replaces the scenario's motion by a CSV pose series."""
+    t = np.linspace(0, 0.2, 21)
+    csv = tmp_path / "ref.csv"
+    np.savetxt(csv, np.column_stack([t, 0.02 * np.sin(5 * t), 0 * t, 0.01 * t, 0 * t, 0 * t, 0.02 * t]),
+               delimiter=",", header="t,x,y,z,roll,pitch,yaw", comments="")
+    j = tmp_path / "c.json"
+    assert main(["simulate", "--scenario", "paper-nominal", "--reference", str(csv), "--json", str(j), "--no-progress"]) == 0
+    s = json.loads(j.read_text())
+    assert s["steps"] == 200 and s["max_abs_leg_error_m"] < 2e-3
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["simulate", "--scenario", "nope"], "unknown scenario 'nope'; valid choices"),
+    (["simulate", "--scenario", "paper-nominal", "--duration", "-1"], "duration"),
+    (["simulate", "--scenario", "paper-nominal", "--duration", "nan"], "duration"),
+    (["simulate", "--scenario", "paper-nominal", "--reference", "/nonexistent.csv"], "not found"),
+    (["simulate", "--scenario", "paper-nominal", "--srs-frame"], "--reference"),
+    (["simulate"], "required"),
+    (["paper", "--scenarios", "paper-nominal", "bogus"], "unknown scenario"),
+    (["frobnicate"], "invalid choice"),
+])
+def test_bad_input_exits_2_with_clear_message(argv, message, capsys):
+    """User errors give exit code 2 and a one-line message, no traceback."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_csv_missing_columns_exits_2(tmp_path, capsys):
+    """A reference CSV without the yaw column: exit 2 naming the missing column."""
+    csv = tmp_path / "bad.csv"
+    csv.write_text("t,x,y,z,roll,pitch\n0,0,0,0,0,0\n")
+    assert main(["simulate", "--scenario", "paper-nominal", "--reference", str(csv)]) == 2
+    assert "missing column(s) yaw" in capsys.readouterr().err
+
+
+def test_paper_writes_table_figures_and_json(tmp_path, capsys):
+    """`hexkit paper` runs every scenario, prints the table with units and the 2 mm verdicts,
+    and writes one figure per scenario, a comparison figure and summary.json."""
+    out = tmp_path / "paper"
+    j = tmp_path / "p.json"
+    assert main(["paper", "--outdir", str(out), "--duration", "0.05", "--json", str(j), "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "max err [mm]" in text and "rms err [mm]" in text and "max F [kN]" in text and "2 mm bound" in text
+    obj = json.loads(j.read_text())
+    assert [s["scenario"] for s in obj["scenarios"]] == list(SCENARIOS)[: len(obj["scenarios"])]
+    for s in obj["scenarios"]:
+        assert (out / f"{s['scenario']}.png").is_file() and (out / f"{s['scenario']}.npz").is_file()
+    assert (out / "comparison.png").is_file() and (out / "summary.json").is_file()
