@@ -130,7 +130,8 @@ class ConstrainedDynamics:
 
     def closure_residual(self) -> float:
         """Largest closure gap [m] of the configuration used by the last :meth:`accelerations`."""
-        return max(float(np.linalg.norm(cd.c1Mc2.translation)) for cd in self.workspace.constraint_datas)
+        gaps = np.array([cd.c1Mc2.translation for cd in self.workspace.constraint_datas])
+        return float(np.sqrt((gaps * gaps).sum(axis=1).max()))
 
     def effectiveness(self) -> np.ndarray:
         """G = d(L_ddot)/dF, shape (6, 6), [1/kg], from the factorisation of the last

@@ -130,7 +130,7 @@ def inverse_kinematics(hexapod: HexapodModel, pose: Pose, check_stroke: bool = T
     local = _to_leg_frames(hexapod, s)
     angles = np.empty((6, 2))
     angles[:, 0] = np.arctan2(-local[:, 1], local[:, 2])
-    angles[:, 1] = np.arcsin(np.clip(local[:, 0], -1.0, 1.0))
+    angles[:, 1] = np.arcsin(local[:, 0].clip(-1.0, 1.0))
     return LegKinematics(L, s, upper, arms, angles)
 
 
