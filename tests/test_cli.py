@@ -64,6 +64,7 @@ def test_simulate_with_csv_reference(tmp_path):
     (["simulate", "--scenario", "paper-nominal", "--reference", "/nonexistent.csv"], "not found"),
     (["simulate", "--scenario", "paper-nominal", "--srs-frame"], "--reference"),
     (["simulate"], "required"),
+    (["simulate", "--scenario", "paper-nominal", "--bandwidth-hz", "nan"], "bandwidth_hz"),
     (["paper", "--scenarios", "paper-nominal", "bogus"], "unknown scenario"),
     (["frobnicate"], "invalid choice"),
 ])

@@ -19,6 +19,8 @@ def add_parser(sub) -> None:
     p.add_argument("--duration", type=float, help="run length [s] (default: the scenario's)")
     p.add_argument("--rate", type=float, help="control rate [Hz] (default: the scenario's, 1000)")
     p.add_argument("--mass-scale", type=float, help="controller's platform mass / true mass")
+    p.add_argument("--bandwidth-hz", type=float, help="outer-loop bandwidth of INDI/NDI [Hz] (default 8)")
+    p.add_argument("--damping", type=float, help="outer-loop damping ratio (default 0.9)")
     p.add_argument("--reference", metavar="FILE.csv",
                    help="pose time series t,x,y,z,roll,pitch,yaw [s, m, rad] relative to neutral")
     p.add_argument("--srs-frame", action="store_true", help="--reference is in the SRS z-down frame")
@@ -67,6 +69,12 @@ def run(args) -> int:
             if not (math.isfinite(opt) and opt > 0):
                 raise ParameterError(key, f"must be a finite number > 0, got {opt}")
             changes[key] = opt
+    if args.bandwidth_hz is not None or args.damping is not None:
+        from ..controllers import LoopGains
+
+        g = scenario.gains
+        changes["gains"] = LoopGains(args.bandwidth_hz if args.bandwidth_hz is not None else g.bandwidth_hz,
+                                     args.damping if args.damping is not None else g.damping)
     if args.srs_frame and not args.reference:
         raise ParameterError("--srs-frame", "only applies together with --reference")
     if args.reference:
