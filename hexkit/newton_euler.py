@@ -27,11 +27,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .kinematics import Pose, Twist, inverse_kinematics, leg_jacobian
+from .kinematics import Pose, Twist, inverse_kinematics, leg_jacobian, leg_velocity_product
 from .model import HexapodModel
 from .params import SRSParams
 
-__all__ = ["MassProperties", "closed_form_accelerations", "closed_form_energy", "closed_form_terms"]
+__all__ = ["MassProperties", "closed_form_accelerations", "closed_form_energy", "closed_form_terms", "joint_space_terms"]
 
 
 @dataclass(frozen=True)
@@ -204,3 +204,15 @@ def closed_form_energy(hexapod: HexapodModel, mp: MassProperties, pose: Pose, tw
         g.lower_joints[:, 2] + (legs.lengths - mp.piston_cog) * legs.units[:, 2],
     ])
     return kin, float(mp.gravity * np.sum(_bodies_mass(mp) * z_cog))
+
+
+def joint_space_terms(hexapod: HexapodModel, mp: MassProperties, pose: Pose,
+                      twist: Twist) -> tuple[np.ndarray, np.ndarray]:
+    """The joint-space form of Eq. (10): L_ddot = G F + b with G = H^T M^-1 H (Eq. 18) [1/kg] and
+    b = -H^T M^-1 eta + U [m/s^2] (gravity, Coriolis/centripetal and the H_dot term of Eq. 8)."""
+    M, eta, H = closed_form_terms(hexapod, mp, pose, twist)
+    MinvH = np.linalg.solve(M, H)
+    G = H.T @ MinvH
+    legs = inverse_kinematics(hexapod, pose, check_stroke=False)
+    b = -MinvH.T @ eta + leg_velocity_product(legs, twist)
+    return 0.5 * (G + G.T), b

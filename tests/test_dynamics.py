@@ -219,3 +219,20 @@ def test_friction_opposes_motion(hexapod):
     assert_allclose(tau[ff], 0.0, rtol=0, atol=0)
     assert np.all(tau[ia] * v[ia] < 0) and np.all(tau[ig] * v[ig] < 0)
     assert_allclose(hk.ConstrainedDynamics(hexapod).friction_torques(v), 0.0, rtol=0, atol=0)
+
+
+def test_joint_space_form_eq10_matches_pinocchio(hexapod):
+    """Eq. (10) in closed form, L_ddot = G F + b, equals Pinocchio's constrained leg
+    accelerations at random poses, velocities and forces (1e-8 relative)."""
+    from hexkit.newton_euler import joint_space_terms
+
+    rng = np.random.default_rng(10)
+    plant = hk.ConstrainedDynamics(hexapod)
+    mp = hk.MassProperties.from_params(hk.SRSParams())
+    for off in rng.uniform(-1, 1, (5, 6)) * [0.2, 0.2, 0.1, 0.1, 0.1, 0.1]:
+        pose = hk.pose_from_offset(hexapod, off)
+        tw = hk.Twist(rng.uniform(-0.5, 0.5, 3), rng.uniform(-0.5, 0.5, 3))
+        F = rng.uniform(0, 2e4, 6)
+        G, b = joint_space_terms(hexapod, mp, pose, tw)
+        Ldd = plant.accelerations(pose, tw, F).leg
+        np.testing.assert_allclose(G @ F + b, Ldd, rtol=1e-8, atol=1e-8 * np.abs(Ldd).max())
