@@ -96,6 +96,7 @@ class ConstrainedDynamics:
         self._unit = np.zeros((nc + hexapod.nv, 6))
         self._unit[nc + hexapod.act_idx_v, np.arange(6)] = 1.0
         self._nc = nc
+        self._gimbal_idx_v = np.concatenate([hexapod.u1_idx_v, hexapod.u2_idx_v])
 
     def friction_torques(self, v: np.ndarray) -> np.ndarray:
         """Generalised friction forces at tree velocity ``v``, shape (nv,), [N or N m]."""
@@ -103,8 +104,7 @@ class ConstrainedDynamics:
         f = self.friction
         if f is None:
             return tau
-        h = self.hexapod
-        ia, ig = h.act_idx_v, np.concatenate([h.u1_idx_v, h.u2_idx_v])
+        ia, ig = self.hexapod.act_idx_v, self._gimbal_idx_v
         tau[ia] = -(f.prismatic_viscous * v[ia] + f.prismatic_coulomb * np.tanh(v[ia] / f.smoothing_velocity))
         tau[ig] = -(f.gimbal_viscous * v[ig] + f.gimbal_coulomb * np.tanh(v[ig] / f.smoothing_velocity))
         return tau
