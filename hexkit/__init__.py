@@ -7,6 +7,15 @@ workspace conditioning analysis and a viser viewer.
 
 from importlib.metadata import PackageNotFoundError, version as _version
 
+from .analysis import (
+    ConditioningMap,
+    WorkspaceError,
+    conditioning_map,
+    grid_offsets,
+    random_offsets,
+    reach_limits,
+    sample_workspace,
+)
 from .dynamics import ConstrainedDynamics, state_from_pose, state_to_pose_twist
 from .effectiveness import (
     conditioning,
@@ -44,6 +53,7 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+source"
 
 __all__ = [
+    "ConditioningMap",
     "ConstrainedDynamics",
     "ConvergenceError",
     "DivergenceError",
@@ -59,8 +69,10 @@ __all__ = [
     "StrokeError",
     "Twist",
     "UnknownOptionError",
+    "WorkspaceError",
     "closed_form_accelerations",
     "conditioning",
+    "conditioning_map",
     "configuration",
     "default_urdf_path",
     "effectiveness_closed_form",
@@ -68,10 +80,14 @@ __all__ = [
     "effectiveness_platform_only",
     "forward_kinematics",
     "generate_urdf",
+    "grid_offsets",
     "inverse_kinematics",
     "leg_jacobian",
     "load",
     "pose_from_offset",
+    "random_offsets",
+    "reach_limits",
+    "sample_workspace",
     "state_from_pose",
     "state_to_pose_twist",
 ]

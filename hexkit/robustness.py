@@ -1,0 +1,334 @@
+r"""INDI robustness margin: when does the discrete incremental loop converge with a nominal G_n?
+
+Derivation (Eqs. 19-23 of the paper, made discrete). At control sample k the plant obeys
+Eq. (19) with the true effectiveness G = H^T M^-1 H: L_ddot = L_ddot_0 + G (F - F_0). The
+controller applies Eq. (20) with its nominal G_n,
+
+    F_k = F_0 + G_n^-1 (nu_k - L_ddot_0).
+
+Let F*_k be the force that would give exactly L_ddot = nu_k and u_k = G (F_k - F*_k) the
+acceleration error it leaves. The paper's Eq. (21) is the continuous-time statement
+L_ddot = nu + Delta G G_n^-1 (nu - L_ddot_0); its Eq. (22) assumes L_ddot ~ L_ddot_0 within a
+sample. Discretely, L_ddot_0 is the acceleration produced by an *earlier* force, so Eq. (21)
+becomes a recursion on u, with P = G G_n^-1 = I + Delta G G_n^-1 (the matrix A of Eq. 23):
+
+- "true" scheme (ideal acceleration sensor, ``SensorParams(acceleration="true")``, F_0 = F_{k-1},
+  L_ddot_0 the acceleration under F_{k-1}): u_k = (I - P) u_{k-1}. Per eigenvalue lambda of P,
+  the force error is multiplied by mu = 1 - lambda every sample: the loop converges iff
+  rho(I - G G_n^-1) < 1, i.e. every lambda in (0, 2).
+- "sync" scheme (the SRS: second-difference acceleration of the sampled lengths, which for a
+  force held over each sample equals the mean acceleration under F_{k-1} and F_{k-2}, and the
+  synchronised F_0 = (F_{k-1} + F_{k-2}) / 2): u_k = (I - P)(u_{k-1} + u_{k-2}) / 2, so per
+  eigenvalue z^2 = mu (z + 1) / 2, whose roots lie inside the unit circle iff mu in (-2, 1),
+  i.e. lambda in (0, 3). Its margin is the spectral radius of the companion matrix
+  [[mu/2, mu/2], [1, 0]].
+
+I - G G_n^-1 and I - G_n^-1 G are similar (same spectrum). With G and G_n symmetric positive
+definite, P = G G_n^-1 has real positive eigenvalues (it is similar to G^1/2 G_n^-1 G^1/2), so
+instability can only come from an eigenvalue above 2 (3): a model too heavy, G_n too small.
+
+The outer loop (Eq. 17, nu = L_ddot_d - Kp e - Kd e_dot) closes around the inner one. Frozen at
+a pose (G, G_n, H constant, the velocity terms' variation neglected) and with every matrix in
+the recursion a polynomial in P, the closed loop splits per eigenvalue lambda into a scalar
+system: e_{k+1} = e_k + dt e_dot_k + dt^2/2 u_k, e_dot_{k+1} = e_dot_k + dt u_k and the u
+recursion above with the extra term -lambda (Kp e_k + Kd e_dot_est_k) (the "sync" scheme
+estimates e_dot_k - dt/4 (u_{k-1} - u_{k-2}) from the lengths). Its spectral radius is the
+``loop_*`` margin; it moves the upper limits on lambda down a little (Kd dt is about 0.09 at
+8 Hz, 1 kHz) and adds a lower one: a very light model makes the inner loop too slow for the
+outer (lambda below about Kp dt / Kd, a few per cent).
+
+Mass scale. With G_n^-1 = k X + Y (k the nominal / true platform mass and inertia,
+X = H_n^-1 M_p H_n^-T and Y = H_n^-1 M_legs H_n^-T, Y = 0 for the platform-only M_s),
+every eigenvalue of P increases with k, and an eigenvalue crosses the level c exactly where
+det(k C^T X C + C^T Y C - c I) = 0 (G = C C^T): a symmetric-definite generalised eigenproblem
+whose six roots are the six crossings. So over the interval (c_lo, c_hi) of stable lambda the
+stable k form the interval (max roots(c_lo), min roots(c_hi)), computed in closed form.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from .analysis import (
+    BatchKinematics,
+    Workspace,
+    WorkspaceError,
+    batch_kinematics,
+    cartesian_mass_batch,
+    effectiveness_batch,
+)
+from .controllers.base import LoopGains
+from .errors import ParameterError, SingularPoseError, UnknownOptionError
+from .model import HexapodModel
+from .newton_euler import MassProperties
+
+__all__ = [
+    "MarginMap",
+    "NOMINALS",
+    "Nominal",
+    "SCHEMES",
+    "inner_radius",
+    "loop_radius",
+    "margin_map",
+    "mass_scale_roots",
+    "stable_lambda_interval",
+]
+
+SCHEMES = ("true", "sync")
+_SOURCES = ("setpoint", "neutral")
+_MODELS = ("full", "platform")
+NOMINALS = tuple(f"{s}-{m}" for s in _SOURCES for m in _MODELS)
+
+
+@dataclass(frozen=True)
+class Nominal:
+    """The controller's G_n (see :class:`hexkit.controllers.IndiController`).
+
+    Attributes:
+        source: "setpoint" (G_n at the pose itself: the set-point of Eq. 24 under perfect
+            tracking) or "neutral" (one constant G_n, at the neutral pose).
+        model: "full" (platform and legs) or "platform" (the simplified M_s of Eq. 24).
+        mass_scale: k, the nominal platform mass and inertia / the true ones [-].
+    """
+
+    source: str = "setpoint"
+    model: str = "platform"
+    mass_scale: float = 1.0
+
+    def __post_init__(self):
+        if self.source not in _SOURCES:
+            raise UnknownOptionError("G_n source", self.source, _SOURCES)
+        if self.model not in _MODELS:
+            raise UnknownOptionError("G_n model", self.model, _MODELS)
+        if not (math.isfinite(self.mass_scale) and self.mass_scale > 0):
+            raise ParameterError("mass_scale", f"must be finite and > 0, got {self.mass_scale!r}")
+
+    @property
+    def name(self) -> str:
+        return f"{self.source}-{self.model}"
+
+    @staticmethod
+    def parse(name: str, mass_scale: float = 1.0) -> "Nominal":
+        """From a name in :data:`NOMINALS`, e.g. "setpoint-platform"."""
+        if name not in NOMINALS:
+            raise UnknownOptionError("nominal G_n", name, NOMINALS)
+        source, model = name.split("-")
+        return Nominal(source, model, mass_scale)
+
+
+# --- per-eigenvalue margins -------------------------------------------------------------------
+
+def _check_scheme(scheme: str) -> None:
+    if scheme not in SCHEMES:
+        raise UnknownOptionError("INDI scheme", scheme, SCHEMES)
+
+
+def inner_radius(lam: np.ndarray, scheme: str) -> np.ndarray:
+    """Spectral radius of the inner (force) recursion per eigenvalue lambda of G G_n^-1 (any
+    shape): |1 - lambda| ("true"), or the largest root modulus of z^2 = mu (z + 1) / 2 ("sync")."""
+    _check_scheme(scheme)
+    mu = 1.0 - np.asarray(lam, dtype=float)
+    if scheme == "true":
+        return np.abs(mu)
+    disc = np.sqrt((mu * mu / 16 + mu / 2).astype(complex))
+    return np.maximum(np.abs(mu / 4 + disc), np.abs(mu / 4 - disc))
+
+
+def _loop_matrices(lam: np.ndarray, scheme: str, gains: LoopGains, dt: float) -> np.ndarray:
+    lam = np.asarray(lam, dtype=float).ravel()
+    kp, kd = gains.kp, gains.kd
+    n = 3 if scheme == "true" else 4
+    urow = np.zeros((lam.size, n))
+    urow[:, 0], urow[:, 1] = -lam * kp, -lam * kd
+    if scheme == "true":  # state (e_k, e_dot_k, u_{k-1})
+        urow[:, 2] = 1 - lam
+    else:  # state (e_k, e_dot_k, u_{k-1}, u_{k-2})
+        urow[:, 2] = (1 - lam) / 2 + lam * kd * dt / 4
+        urow[:, 3] = (1 - lam) / 2 - lam * kd * dt / 4
+    A = np.zeros((lam.size, n, n))
+    A[:, 0, 0], A[:, 0, 1], A[:, 1, 1] = 1.0, dt, 1.0
+    A[:, 0] += 0.5 * dt * dt * urow
+    A[:, 1] += dt * urow
+    A[:, 2] = urow
+    if scheme == "sync":
+        A[:, 3, 2] = 1.0
+    return A
+
+
+def loop_radius(lam: np.ndarray, scheme: str, gains: LoopGains = LoopGains(), dt: float = 1e-3) -> np.ndarray:
+    """Spectral radius of the frozen-pose closed loop (outer PD loop of Eq. 17, sampling ``dt``
+    [s], inner recursion of ``scheme``) per eigenvalue lambda of G G_n^-1 (see the module
+    docstring); same shape as ``lam``."""
+    _check_scheme(scheme)
+    lam = np.asarray(lam, dtype=float)
+    ev = np.linalg.eigvals(_loop_matrices(lam, scheme, gains, dt))
+    return np.abs(ev).max(axis=1).reshape(lam.shape)
+
+
+@functools.lru_cache(maxsize=64)
+def stable_lambda_interval(scheme: str, gains: LoopGains | None = None, dt: float = 1e-3,
+                           tol: float = 1e-10) -> tuple[float, float]:
+    """Open interval of eigenvalues lambda of G G_n^-1 for which the loop converges.
+
+    Without ``gains``: the inner recursion alone, exactly (0, 2) ("true") or (0, 3) ("sync").
+    With ``gains``: the frozen-pose loop with the outer PD loop, by a scan from lambda = 1 and
+    bisection to ``tol``.
+    """
+    _check_scheme(scheme)
+    if gains is None:
+        return (0.0, 2.0) if scheme == "true" else (0.0, 3.0)
+
+    def stable(x):
+        return loop_radius(np.atleast_1d(x), scheme, gains, dt) < 1.0
+
+    if not stable(1.0)[0]:
+        raise ParameterError("gains", f"the outer loop is unstable even with an exact G_n ({gains}, dt {dt} s)")
+    ends = []
+    for grid in (1.0 / np.geomspace(1.0, 1e6, 600), np.linspace(1.0, 10.0, 901)):
+        ok = stable(grid)
+        first_bad = np.flatnonzero(~ok)
+        if first_bad.size == 0:
+            ends.append(float(grid[-1]) if grid[-1] < 1 else math.inf)
+            continue
+        good, bad = float(grid[first_bad[0] - 1]), float(grid[first_bad[0]])
+        while abs(bad - good) > tol:
+            mid = 0.5 * (good + bad)
+            good, bad = (mid, bad) if stable(mid)[0] else (good, mid)
+        ends.append(good)
+    return ends[0], ends[1]
+
+
+@functools.lru_cache(maxsize=64)
+def _loop_unimodal_from(scheme: str, gains: LoopGains, dt: float) -> float:
+    # The smallest lambda from which the loop radius decreases and then increases (checked on
+    # a fine grid up to lambda = 10; math.inf if it does not). Over such a range its maximum
+    # over a pose's six eigenvalues is at the smallest or the largest one, which saves
+    # evaluating the other four. (Near lambda = 0 the radius rises from 1 first.)
+    lam = np.concatenate([np.geomspace(1e-5, 1.0, 3000, endpoint=False), np.linspace(1.0, 10.0, 4000)])
+    d = np.diff(loop_radius(lam, scheme, gains, dt))
+    turn = int(np.argmin(np.cumsum(d)))  # global minimum of the radius on the grid
+    if np.any(d[turn + 1:] < -1e-15):
+        return math.inf
+    rising = np.flatnonzero(d[:turn] > 1e-15)
+    return float(lam[rising[-1] + 1]) if rising.size else float(lam[0])
+
+
+# --- maps over the workspace ------------------------------------------------------------------
+
+def _nominal_parts(hexapod: HexapodModel, kin: BatchKinematics, mp: MassProperties,
+                   nominal: Nominal) -> tuple[np.ndarray, np.ndarray | None]:
+    # G_n(k)^-1 = k X + Y, X = H^-1 M_p H^-T, Y = H^-1 M_legs H^-T (at the nominal's pose).
+    if nominal.source == "neutral":
+        kin = batch_kinematics(hexapod, np.zeros((1, 6)))
+    Mp, Ml = cartesian_mass_batch(kin, mp)
+    Hinv = np.linalg.inv(kin.H)
+    HinvT = Hinv.transpose(0, 2, 1)
+    X = Hinv @ Mp @ HinvT
+    Y = Hinv @ Ml @ HinvT if nominal.model == "full" else None
+    return X, Y
+
+
+def _sym(A):
+    return 0.5 * (A + np.swapaxes(A, -1, -2))
+
+
+def mass_scale_roots(C: np.ndarray, X: np.ndarray, Y: np.ndarray | None, level: float) -> np.ndarray:
+    """The six k at which an eigenvalue of G (k X + Y) crosses ``level``, ascending, (N, 6):
+    the eigenvalues of the symmetric-definite pencil (C^T X C, level I - C^T Y C), G = C C^T."""
+    return _crossings(C, X, Y)(level)
+
+
+def _crossings(C, X, Y):
+    # eig(A^-1 B) = eig(D^-1 B D^-T) with A = C^T X C = D D^T and B = c I - C^T Y C.
+    Ct = np.swapaxes(C, -1, -2)
+    Dinv = np.linalg.inv(np.linalg.cholesky(_sym(Ct @ X @ C)))
+    DinvT = np.swapaxes(Dinv, -1, -2)
+    P1 = _sym(Dinv @ DinvT)
+    if Y is None:
+        base = np.linalg.eigvalsh(P1)
+        return lambda c: c * base if c >= 0 else c * base[:, ::-1]
+    P2 = _sym(Dinv @ Ct @ Y @ C @ DinvT)
+    return lambda c: np.linalg.eigvalsh(c * P1 - P2)
+
+
+def _k_interval(C, X, Y, interval):
+    lo, hi = interval
+    roots = _crossings(C, X, Y)
+    n = len(C)
+    k_lo = np.maximum(roots(lo)[:, -1], 0.0) if (lo > 0 or Y is not None) else np.zeros(n)
+    k_hi = roots(hi)[:, 0] if math.isfinite(hi) else np.full(n, np.inf)
+    empty = k_hi <= k_lo
+    return np.where(empty, np.nan, k_lo), np.where(empty, np.nan, k_hi)
+
+
+class MarginMap(NamedTuple):
+    """INDI margins over a workspace; one row per pose, NaN where unreachable.
+
+    Attributes:
+        nominal: The controller's G_n.
+        eigenvalues: lambda of G G_n^-1, ascending, shape (N, 6) (all 1 when G_n = G).
+        rho: scheme -> inner-loop spectral radius, shape (N,): "true" is rho(I - G G_n^-1).
+        rho_loop: scheme -> frozen-pose closed-loop spectral radius with the outer loop, (N,).
+        k_bounds: "<scheme>" (inner loop) or "loop_<scheme>" -> (k_lower, k_upper), each (N,):
+            the open interval of platform-mass scales k for which that margin is below 1 at
+            the pose (k_lower = 0: any lighter model converges; NaN: no stable k).
+        lambda_intervals: the same keys -> the stable interval of lambda used.
+    """
+
+    nominal: Nominal
+    eigenvalues: np.ndarray
+    rho: dict
+    rho_loop: dict
+    k_bounds: dict
+    lambda_intervals: dict
+
+
+def margin_map(hexapod: HexapodModel, workspace: Workspace, nominal: Nominal = Nominal(),
+               gains: LoopGains = LoopGains(), dt: float = 1e-3, mp: MassProperties | None = None) -> MarginMap:
+    """The INDI margins of the module docstring at every reachable pose of ``workspace``, for the
+    true plant G (platform and legs, :func:`hexkit.analysis.cartesian_mass_batch`) and the
+    nominal G_n with its mass scale.
+
+    Raises:
+        WorkspaceError: no pose of the set is reachable. SingularPoseError: G is singular.
+    """
+    ok = workspace.reachable
+    if not ok.any():
+        raise WorkspaceError(len(ok))
+    mp = mp or MassProperties.from_model(hexapod)
+    kin = batch_kinematics(hexapod, workspace.offsets[ok])
+    Mp, Ml = cartesian_mass_batch(kin, mp)
+    G = effectiveness_batch(kin, Mp + Ml)
+    try:
+        C = np.linalg.cholesky(G)
+    except np.linalg.LinAlgError:
+        raise SingularPoseError("G is not positive definite at some pose (singular pose)") from None
+    X, Y = _nominal_parts(hexapod, kin, mp, nominal)
+    X = np.broadcast_to(X, G.shape)
+    Y = None if Y is None else np.broadcast_to(Y, G.shape)
+    Gn_inv = nominal.mass_scale * X + (0 if Y is None else Y)
+    lam = np.linalg.eigvalsh(_sym(np.swapaxes(C, -1, -2) @ Gn_inv @ C))  # spectrum of G G_n^-1
+
+    n = len(ok)
+
+    def full(a):
+        out = np.full((n,) + a.shape[1:], np.nan)
+        out[ok] = a
+        return out
+
+    rho, rho_loop, bounds, intervals = {}, {}, {}, {}
+    for scheme in SCHEMES:
+        rho[scheme] = full(inner_radius(lam, scheme).max(axis=1))
+        ends = lam[:, [0, -1]] if lam.min() >= _loop_unimodal_from(scheme, gains, dt) else lam
+        rho_loop[scheme] = full(loop_radius(ends, scheme, gains, dt).max(axis=1))
+        for key, interval in ((scheme, stable_lambda_interval(scheme)),
+                              (f"loop_{scheme}", stable_lambda_interval(scheme, gains, dt))):
+            lo, hi = _k_interval(C, X, Y, interval)
+            bounds[key] = (full(lo), full(hi))
+            intervals[key] = interval
+    return MarginMap(nominal, full(lam), rho, rho_loop, bounds, intervals)
