@@ -1,0 +1,82 @@
+"""``hexkit sweep --scenario NAME --axis AXIS [--values V ...] [--duration S] [--out DIR]
+[--seed N] [--workers N | --scheduler ADDRESS [--connect-timeout S]] [--plot F.png] [--json F]``:
+max and rms leg error of one scenario against one parameter.
+
+Each finished case is stored in ``DIR/cases/<key>.json`` as it completes, so re-running the same
+command after an interruption computes only the missing cases. The sweep summary always goes to
+``DIR/sweep_<scenario>_<axis>.json`` (and to ``--json`` when given).
+
+Exit 0 when every case has a result (diverged runs are results, shown as DIVERGED), 1 when a case
+failed (an error inside the simulation; not stored, so a re-run retries it), 2 on bad input
+(unknown scenario or axis, no or non-finite values, unreachable scheduler).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+
+def add_parser(sub) -> None:
+    from ..sweeps import AXES
+
+    axes = "; ".join(f"{a.name} [{a.unit or '-'}]: {a.description}" for a in AXES.values())
+    p = sub.add_parser("sweep", help="max / rms leg error of a scenario against one parameter",
+                       description=f"Axes: {axes}.")
+    p.add_argument("--scenario", required=True, help="base scenario (see 'hexkit scenarios')")
+    p.add_argument("--axis", required=True, help=f"parameter to sweep, one of: {', '.join(AXES)}")
+    p.add_argument("--values", type=float, nargs="+", metavar="V",
+                   help="axis values, in the axis unit (default: the axis' standard study values)")
+    p.add_argument("--duration", type=float, help="run length per case [s] (default: the scenario's)")
+    p.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    p.add_argument("--out", default="sweep_out", metavar="DIR", help="result directory (default: sweep_out)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: CPUs; 0: in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (tcp://host:port)")
+    p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                   help="seconds to wait for the Dask scheduler (default 10)")
+    p.add_argument("--plot", metavar="FILE.png", help="write the error-versus-value figure")
+    p.add_argument("--json", metavar="FILE", help="also write the sweep summary to FILE")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    import contextlib
+
+    from ..errors import HexkitError, ParameterError
+    from ..sweeps import dask_executor, format_table, plan_sweep, plot_sweep, run_sweep
+    from .simulate import write_json
+
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise ParameterError("--duration", f"must be a finite number > 0, got {args.duration}")
+    if args.workers is not None and args.scheduler:
+        raise ParameterError("--workers", "does not apply with --scheduler (the cluster has its workers)")
+    for opt, value in (("--plot", args.plot), ("--json", args.json)):
+        if value and not Path(value).parent.is_dir():
+            raise ParameterError(opt, f"directory of {value!r} does not exist")
+    # Validate everything before connecting to a cluster or starting processes.
+    plan_sweep(args.scenario, args.axis, args.values, args.duration, args.seed)
+    out = Path(args.out)
+    with contextlib.ExitStack() as stack:
+        executor = stack.enter_context(dask_executor(args.scheduler, args.connect_timeout)) if args.scheduler else None
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise HexkitError(f"cannot create the result directory {out}: {exc.strerror or exc}") from None
+        result = run_sweep(args.scenario, args.axis, args.values, args.duration, out=out, seed=args.seed,
+                           executor=executor, workers=args.workers, progress=not args.no_progress)
+    print(format_table(result))
+    where = (f"Dask scheduler {args.scheduler}" if args.scheduler else
+             "in this process" if args.workers == 0 else "local processes")
+    print(f"{len(result.computed)} computed ({where}), {len(result.reused)} reused, {len(result.failed)} failed; "
+          f"cases in {result.directory}", file=sys.stderr)
+    obj = result.to_json()
+    write_json(out / f"sweep_{result.scenario}_{result.axis}.json", obj)
+    if args.json:
+        write_json(args.json, obj)
+    if args.plot:
+        plot_sweep(result, args.plot)
+    for value, message in result.failed.items():
+        print(f"hexkit sweep: case {result.axis} = {value:g} failed: {message}", file=sys.stderr)
+    return 1 if result.failed else 0
