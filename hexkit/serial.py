@@ -10,8 +10,8 @@ torque, tau = M_n(q) nu + h_n(q, qd), with the same measurements.
 The plant is the true model's articulated-body forward dynamics (``pin.aba``), one RK4 step per
 control period with the torque held (joint coordinates must be Euclidean: nq == nv, revolute or
 prismatic joints). The robots come from the installed example-robot-data package, located
-through its Python module when there is one, else through the installed distribution's file list
-(or ``$EXAMPLE_ROBOT_DATA_MODEL_DIR``, the ``robots`` directory), never a hard-coded path.
+through :mod:`hexkit.serial_robots` (the installed distribution's file list), never a
+hard-coded path.
 
 Mismatch convention (as :attr:`hexkit.scenarios.Scenario.mass_scale`): ``inertia_scale`` is the
 controller's nominal inertia / the true one, applied to the whole spatial inertia (mass, first
@@ -21,7 +21,6 @@ moment, rotational inertia) of the bodies chosen.
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,22 +30,13 @@ import numpy as np
 import pinocchio as pin
 
 from .controllers.base import LoopGains
-from .errors import ModelError, ParameterError, UnknownOptionError
+from .errors import HexkitError, ModelError, ParameterError, UnknownOptionError
 from .sensors import SensorParams
+from .serial_robots import ROBOTS, load_robot, robots_dir
 
-__all__ = ["JointMeasurement", "JointSensor", "JointSines", "ROBOTS", "SerialComputedTorqueController",
+__all__ = ["JointMeasurement", "JointSensor", "JointSines", "SerialComputedTorqueController",
            "SerialIndiController", "SerialRobot", "SerialSimResult", "add_payload", "compare_mismatch",
            "load_serial_robot", "scale_inertias", "simulate_serial"]
-
-# Robot name -> (URDF path inside example-robot-data's ``robots`` directory, joints locked at 0).
-ROBOTS = {
-    "ur3": ("ur_description/urdf/ur3_robot.urdf", ()),
-    "ur5": ("ur_description/urdf/ur5_robot.urdf", ()),
-    "ur10": ("ur_description/urdf/ur10_robot.urdf", ()),
-    "panda": ("panda_description/urdf/panda.urdf", ("panda_finger_joint1", "panda_finger_joint2")),
-    "z1": ("z1_description/urdf/z1.urdf", ("jointGripper",)),
-}
-
 
 class SerialRobot(NamedTuple):
     """A fixed-base arm. Attributes: name; model (pin.Model, nq == nv); urdf_path."""
@@ -56,58 +46,32 @@ class SerialRobot(NamedTuple):
     urdf_path: Path
 
 
-def _robot_file(rel: str) -> Path:
-    """Locate ``rel`` (relative to example-robot-data's ``robots`` directory)."""
-    env = os.environ.get("EXAMPLE_ROBOT_DATA_MODEL_DIR")
-    if env and (Path(env) / rel).is_file():
-        return Path(env) / rel
-    try:  # older releases ship a Python module
-        import example_robot_data
-
-        base = Path(example_robot_data.getModelPath(rel))
-        for p in (base / rel, base / "robots" / rel):
-            if p.is_file():
-                return p
-    except (ImportError, AttributeError, OSError, IOError):
-        pass
-    from importlib import metadata
-
-    try:
-        dist = metadata.distribution("example-robot-data")
-    except metadata.PackageNotFoundError:
-        raise ModelError("example-robot-data is not installed (pip install example-robot-data)") from None
-    suffix = "example-robot-data/robots/" + rel
-    for f in dist.files or ():
-        if str(f).replace("\\", "/").endswith(suffix):
-            p = Path(dist.locate_file(f))
-            if p.is_file():
-                return p
-    raise ModelError(f"{rel} not found in the installed example-robot-data {dist.version}")
-
-
 def load_serial_robot(name: str = "ur5") -> SerialRobot:
-    """Load a fixed-base arm: a name of :data:`ROBOTS` (grippers locked) or a path to a URDF file.
+    """Load a fixed-base arm: a name of :data:`hexkit.serial_robots.ROBOTS` (grippers locked, the
+    catalogue shared with ``hexkit condition --robot``) or a path to a URDF file.
 
     Raises:
         UnknownOptionError: unknown name. ModelError: file missing or unreadable, or a joint with
             non-Euclidean coordinates (nq != nv).
     """
-    locked: tuple[str, ...] = ()
     if name in ROBOTS:
-        rel, locked = ROBOTS[name]
-        path = _robot_file(rel)
+        try:
+            model = load_robot(name)
+        except UnknownOptionError:
+            raise
+        except HexkitError as exc:
+            raise ModelError(str(exc)) from None
+        path = robots_dir() / ROBOTS[name][0]
     elif str(name).endswith(".urdf"):
         path = Path(name)
         if not path.is_file():
             raise ModelError(f"URDF file not found: {path}")
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exc:
+            raise ModelError(f"{path}: {exc}") from None
     else:
         raise UnknownOptionError("robot", name, ROBOTS)
-    try:
-        model = pin.buildModelFromUrdf(str(path))
-    except (RuntimeError, ValueError) as exc:
-        raise ModelError(f"{path}: {exc}") from None
-    if locked:
-        model = pin.buildReducedModel(model, [model.getJointId(j) for j in locked], pin.neutral(model))
     if model.nq != model.nv or model.nv == 0:
         raise ModelError(f"{path}: needs nq == nv > 0 (revolute / prismatic joints), got nq={model.nq}, nv={model.nv}")
     return SerialRobot(path.stem if name not in ROBOTS else name, model, path)
