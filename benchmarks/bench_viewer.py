@@ -1,0 +1,148 @@
+"""Viewer benchmark: display update cost per frame and the live simulation's real-time factor,
+without and with a headless Chromium connected.
+
+Run on demand (not part of the tests)::
+
+    python benchmarks/bench_viewer.py [--seconds 10] [--no-browser]
+
+Printed, all measured in this run:
+
+- one ``Simulation.step`` [ms] and the real-time factor it allows at 1 kHz (the baseline);
+- one scene update (13 bodies, 8 handle writes) [ms], wall and CPU, with no client;
+- the runner alone in its thread: real-time factor, and as a ratio of the baseline;
+- the viewer with a browser connected (Debian /usr/bin/chromium through Playwright, software
+  WebGL): real-time factor, display update wall and CPU time per frame, frames drawn.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+import hexkit as hk
+from hexkit.kinematics import pose_from_offset
+from hexkit.scenarios import get_scenario
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                 "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
+
+
+def bench_step(hexapod, n: int = 2000) -> float:
+    sim = get_scenario("paper-nominal").simulation(hexapod)
+    sim.step()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        sim.step()
+    return (time.perf_counter() - t0) / n
+
+
+def bench_scene(hexapod, n: int = 500) -> tuple[float, float]:
+    import viser
+
+    from hexkit.viewer.scene import HexapodScene
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        scene = HexapodScene(server.scene, hexapod)
+        poses = [pose_from_offset(hexapod, [0.2 * np.sin(0.05 * i), 0.1 * np.cos(0.05 * i), 0, 0, 0, 0])
+                 for i in range(n)]
+        F = np.full(6, 1e4)
+        w0, c0 = time.perf_counter(), time.process_time()
+        for p in poses:
+            with server.atomic():
+                scene.update(p, F, p)
+        return (time.perf_counter() - w0) / n, (time.process_time() - c0) / n
+    finally:
+        server.stop()
+
+
+def bench_runner(hexapod, seconds: float) -> float:
+    from hexkit.viewer.runner import SimulationRunner
+
+    runner = SimulationRunner(hexapod)
+    runner.start()
+    try:
+        time.sleep(seconds)
+        return runner.snapshot().real_time_factor
+    finally:
+        runner.stop()
+
+
+def bench_browser(hexapod, seconds: float) -> dict:
+    import viser
+    from playwright.sync_api import sync_playwright
+
+    from hexkit.viewer.live import LiveViewer
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    viewer = LiveViewer(server, hexapod)
+    viewer.start()
+    out = {}
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+            try:
+                page = browser.new_page(viewport={"width": 1280, "height": 800})
+                t0 = time.perf_counter()
+                page.goto(f"http://127.0.0.1:{server.get_port()}")
+                while not server.get_clients() and time.perf_counter() - t0 < 60:
+                    time.sleep(0.1)
+                out["connect_s"] = time.perf_counter() - t0
+                time.sleep(3.0)  # past the first software-WebGL frames
+                frames0 = viewer.frames_drawn
+                rtfs, walls, cpus = [], [], []
+                t_start = time.perf_counter()
+                end = t_start + seconds
+                while time.perf_counter() < end:
+                    time.sleep(1.0)
+                    rtfs.append(viewer.runner.snapshot().real_time_factor)
+                    walls.append(viewer.display_cost_ms)
+                    cpus.append(viewer.display_cpu_ms)
+                out["rtf_median"] = statistics.median(r for r in rtfs if r == r)
+                out["rtf_min"] = min(r for r in rtfs if r == r)
+                out["display_wall_ms"] = statistics.median(walls)
+                out["display_cpu_ms"] = statistics.median(cpus)
+                out["frames"] = viewer.frames_drawn - frames0
+                out["elapsed_s"] = time.perf_counter() - t_start
+            finally:
+                browser.close()
+    finally:
+        viewer.stop()
+        server.stop()
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=10.0, help="measurement window per live run [s]")
+    parser.add_argument("--no-browser", action="store_true", help="skip the Chromium run")
+    args = parser.parse_args()
+    hexapod = hk.load()
+
+    step = bench_step(hexapod)
+    bound = min(1.0, 1e-3 / step)  # the runner targets 1 x real time (speed factor 1)
+    print(f"Simulation.step                 {1e3 * step:8.3f} ms  -> the step cost allows {1e-3 / step:.2f} x real time "
+          f"at 1 kHz; target 1.00, so the bound is {bound:.2f}")
+    wall, cpu = bench_scene(hexapod)
+    print(f"scene update, no client         {1e3 * wall:8.3f} ms wall, {1e3 * cpu:.3f} ms CPU "
+          f"({wall / step:.2f} x one step)")
+    rtf = bench_runner(hexapod, min(args.seconds, 5.0))
+    print(f"runner alone                    RTF {rtf:6.2f}  ({rtf / bound:.2f} of the bound)")
+    if args.no_browser or not CHROMIUM.exists():
+        print("browser run skipped" + ("" if args.no_browser else f" ({CHROMIUM} missing)"))
+        return
+    b = bench_browser(hexapod, args.seconds)
+    print(f"with Chromium connected         RTF median {b['rtf_median']:.2f} (min {b['rtf_min']:.2f}, "
+          f"{b['rtf_median'] / bound:.2f} of the bound); page connected after {b['connect_s']:.1f} s")
+    print(f"display update per frame        {b['display_wall_ms']:8.3f} ms wall, {b['display_cpu_ms']:.3f} ms CPU "
+          f"over {b['frames']} frames ({b['frames'] / b['elapsed_s']:.0f} Hz)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,50 @@
+"""Live browser viewer (viser) for hexkit: the hexapod drawn from its URDF visuals and posed by
+the library's kinematics, a closed-loop simulation running in a background thread with GUI
+controls, readouts and rolling plots, and a replay mode for saved results.
+
+Modules: :mod:`.visuals` (URDF visuals -> meshes tied to Pinocchio frames), :mod:`.scene`
+(:class:`HexapodScene`), :mod:`.runner` (:class:`SimulationRunner`), :mod:`.state` (its settings, snapshots
+and plot window), :mod:`.presets` (the GUI choices), :mod:`.panels` (plots, readouts), :mod:`.live` (:class:`LiveViewer`), :mod:`.replay`
+(:class:`ReplayViewer`), :mod:`.app` (options, :func:`serve`, :func:`main`).
+
+Names are imported lazily so that ``import hexkit.viewer`` (and ``hexkit --help``) does not
+import viser.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__all__ = [
+    "HexapodScene",
+    "LiveViewer",
+    "ReplayViewer",
+    "RunnerSettings",
+    "SimulationRunner",
+    "Snapshot",
+    "load_visuals",
+    "main",
+    "serve",
+]
+
+_WHERE = {
+    "HexapodScene": "scene",
+    "LiveViewer": "live",
+    "ReplayViewer": "replay",
+    "RunnerSettings": "state",
+    "SimulationRunner": "runner",
+    "Snapshot": "state",
+    "load_visuals": "visuals",
+    "main": "app",
+    "serve": "app",
+}
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(list(globals()) + __all__)

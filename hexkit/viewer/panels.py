@@ -1,0 +1,75 @@
+"""GUI pieces shared by the live and the replay viewer: the two rolling uPlot windows (leg
+errors [mm], actuator forces [kN]), the readout table, and notifications to every browser.
+
+viser replaces a uPlot's whole data window on each update (DESIGN.md section 6), so the plots
+get a few hundred points at about 10 Hz, never every sample.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["LEG_COLOURS", "PlotPanel", "fmt", "notify_all", "readouts_markdown"]
+
+LEG_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
+
+
+def _uplot(gui, title: str, unit_label: str):
+    import viser.uplot as up
+
+    series = (up.Series(label="t [s]"),) + tuple(
+        up.Series(label=f"leg {i}", stroke=c, width=1.5) for i, c in enumerate(LEG_COLOURS))
+    empty = (np.zeros(1),) + tuple(np.zeros(1) for _ in range(6))
+    return gui.add_uplot(
+        empty, series, title=title,
+        scales={"x": up.Scale(time=False, auto=True), "y": up.Scale(auto=True)},
+        axes=(up.Axis(label="t [s]"), up.Axis(label=unit_label)),
+        legend=up.Legend(show=True), aspect=1.5)
+
+
+class PlotPanel:
+    """Two uPlot windows in a GUI folder: leg-length errors L_ref - L in [mm] and actuator
+    forces in [kN], one series per leg."""
+
+    def __init__(self, gui, folder_label: str = "Plots"):
+        with gui.add_folder(folder_label):
+            self.errors = _uplot(gui, "leg-length error L_ref - L [mm]", "error [mm]")
+            self.forces = _uplot(gui, "actuator force [kN]", "force [kN]")
+
+    def update(self, t: np.ndarray, error: np.ndarray, forces: np.ndarray) -> int:
+        """Replace both windows: t (n,) [s], error (n, 6) [m], forces (n, 6) [N]. Returns the
+        number of handle writes (0 for an empty window)."""
+        if t.size == 0:
+            return 0
+        mm, kn = 1e3 * error, 1e-3 * forces
+        self.errors.data = (t,) + tuple(mm[:, i] for i in range(6))
+        self.forces.data = (t,) + tuple(kn[:, i] for i in range(6))
+        return 2
+
+
+def fmt(x, spec: str, unit: str = "") -> str:
+    """``x`` formatted with ``spec`` and ``unit``; "n/a" for None, nan or inf."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "n/a"
+    return f"{x:{spec}}{(' ' + unit) if unit else ''}"
+
+
+def readouts_markdown(rows: list[tuple[str, str]], status: str = "") -> str:
+    """A two-column markdown table of (quantity, value) rows with a status line under it."""
+    lines = ["| quantity | value |", "|---|---|"]
+    lines += [f"| {name} | {value} |" for name, value in rows]
+    if status:
+        lines += ["", status]
+    return "\n".join(lines)
+
+
+def notify_all(server, title: str, body: str, color: str = "red", auto_close_seconds: float | None = None) -> None:
+    """Show a notification in every connected browser (a browser gone mid-loop is skipped)."""
+    for client in list(server.get_clients().values()):
+        try:
+            client.add_notification(title, body, with_close_button=True, color=color,
+                                    auto_close_seconds=auto_close_seconds)
+        except Exception:  # the client disconnected meanwhile
+            pass

@@ -1,0 +1,251 @@
+""":class:`ReplayViewer`: play a saved :class:`hexkit.simulation.SimResult` (``hexkit simulate
+--out``, ``hexkit paper``) in the browser with a time slider.
+
+Row k of a result is the state at t_k and the force held over [t_k, t_k+1). The scene shows the
+logged platform pose of row k; the reference pose (not logged) is recovered from the logged
+reference leg lengths L_ref by the library's forward kinematics, warm-started at the true pose.
+cond(G) is the plant's G at the logged pose (frictionless constrained model).
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import math
+import threading
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from ..dynamics import ConstrainedDynamics
+from ..effectiveness import conditioning, effectiveness_pinocchio
+from ..errors import HexkitError
+from ..kinematics import Pose, forward_kinematics
+from ..model import HexapodModel
+from ..simulation import SimResult
+from .live import setup_scene
+from .panels import PlotPanel, fmt, readouts_markdown
+from .scene import HexapodScene
+
+__all__ = ["ReplayViewer"]
+
+_PLOT_POINTS = 300
+_PLOT_HZ = 60.0  # plot window sampling [Hz]
+
+
+def _check(result: SimResult) -> None:
+    n = result.steps
+    if n < 1:
+        raise HexkitError("the result holds no samples to replay")
+    shapes = {"platform_position": (n, 3), "platform_quat_xyzw": (n, 4), "L": (n, 6), "L_ref": (n, 6),
+              "F": (n, 6)}
+    for name, shape in shapes.items():
+        if getattr(result, name).shape != shape:
+            raise HexkitError(f"result array {name!r} has shape {getattr(result, name).shape}, expected {shape}")
+
+
+class ReplayViewer:
+    """Replay of a saved run with a time slider, play/pause and speed.
+
+    Args:
+        server: A running :class:`viser.ViserServer`.
+        hexapod: The model the run used (for drawing and the reference pose).
+        result: The run.
+        visuals: Pre-loaded URDF visuals (default: read from the model's URDF).
+        start_paused: Start at t_0 without playing.
+        display_hz: Refresh rate [Hz].
+    """
+
+    def __init__(self, server, hexapod: HexapodModel, result: SimResult, visuals=None,
+                 start_paused: bool = False, display_hz: float = 30.0):
+        _check(result)
+        self.server, self.hexapod, self.result = server, hexapod, result
+        self._plant = ConstrainedDynamics(hexapod)
+        self._period = 1.0 / display_hz
+        if result.dt > 0:
+            self._dt = float(result.dt)
+        else:  # an old file without dt_s in its meta
+            self._dt = float(np.median(np.diff(result.t))) if result.steps > 1 else 1e-3
+        self._decimation = max(1, int(round(1.0 / (self._dt * _PLOT_HZ))))
+        self._lock = threading.Lock()
+        self._k = 0
+        self._playing = not start_paused
+        self._clock = (time.perf_counter(), float(result.t[0]))  # (wall, sim) time of the last anchor
+        self.last_error: Exception | None = None
+        self._next_panels = 0.0
+        self._local = threading.local()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._drawn = None
+        self.frame_costs = collections.deque(maxlen=300)
+        setup_scene(server)
+        self.scene = HexapodScene(server.scene, hexapod, visuals)
+        self._build_gui()
+
+    def _build_gui(self) -> None:
+        gui, r = self.server.gui, self.result
+        t0, t1 = float(r.t[0]), float(r.t[-1])
+        with gui.add_folder("Replay"):
+            gui.add_markdown(
+                f"**{r.scenario}**, {r.meta.get('controller', '?')}: {r.steps} samples, "
+                f"{t1 - t0 + self._dt:.3f} s" + (f"  \n**diverged**: {r.message}" if r.diverged else ""))
+            self.pause_button = gui.add_button("Pause" if self._playing else "Play",
+                                               icon="player-pause" if self._playing else "player-play")
+            self.time_slider = gui.add_slider("Time [s]", min=t0, max=max(t1, t0 + self._dt), step=self._dt,
+                                              initial_value=t0)
+            self.speed = gui.add_slider("Speed factor", min=0.1, max=2.0, step=0.1, initial_value=1.0)
+        with gui.add_folder("Display", expand_by_default=False):
+            self.show_reference = gui.add_checkbox("Reference pose (ghost)", initial_value=True)
+            self.colour_forces = gui.add_checkbox("Colour legs by force", initial_value=False)
+            self.shadows = gui.add_checkbox("Shadows", initial_value=False)
+        with gui.add_folder("Readouts"):
+            self.readouts = gui.add_markdown(readouts_markdown([]))
+        self.plots = PlotPanel(gui)
+        self.pause_button.on_click(lambda _: self.set_playing(not self._playing))
+        self.time_slider.on_update(self._on_slider)
+        self.show_reference.on_update(lambda e: setattr(self.scene, "reference_visible", bool(e.target.value)))
+        self.colour_forces.on_update(lambda e: setattr(self.scene, "force_colouring", bool(e.target.value)))
+        self.shadows.on_update(
+            lambda e: self.server.scene.configure_default_lights(cast_shadow=bool(e.target.value)))
+
+    # ----- control -----
+    @property
+    def index(self) -> int:
+        """Row of the result on display."""
+        return self._k
+
+    def index_at(self, t: float) -> int:
+        """Row shown at time ``t`` [s]: the last sample at or before t, clipped to the run."""
+        if not math.isfinite(t):
+            return self._k
+        return int(np.clip(np.searchsorted(self.result.t, t + 1e-9 * self._dt, side="right") - 1,
+                           0, self.result.steps - 1))
+
+    def seek(self, t: float) -> None:
+        """Show the sample at time ``t`` [s] and move the slider there."""
+        with self._lock:
+            self._k = self.index_at(float(t))
+            self._clock = (time.perf_counter(), float(self.result.t[self._k]))
+        with self._syncing():
+            self.time_slider.value = float(self.result.t[self._k])
+
+    def set_playing(self, playing: bool) -> None:
+        with self._lock:
+            if playing and self._k >= self.result.steps - 1:
+                self._k = 0  # replay from the start
+            self._playing = bool(playing)
+            self._clock = (time.perf_counter(), float(self.result.t[self._k]))
+        self.pause_button.label = "Pause" if playing else "Play"
+        self.pause_button.icon = "player-pause" if playing else "player-play"
+
+    @contextlib.contextmanager
+    def _syncing(self):
+        self._local.syncing = True  # the slider callback runs synchronously in this thread
+        try:
+            yield
+        finally:
+            self._local.syncing = False
+
+    def _on_slider(self, _event) -> None:
+        if getattr(self._local, "syncing", False):
+            return
+        value = self.time_slider.value
+        self.set_playing(False)
+        with self._lock:
+            self._k = self.index_at(float(value)) if isinstance(value, (int, float)) else self._k
+
+    # ----- drawing -----
+    def pose_at(self, k: int) -> Pose:
+        """Logged platform pose of row k (T_base_platform)."""
+        quat_xyzw = self.result.platform_quat_xyzw[k]
+        R = pin.Quaternion(np.asarray(quat_xyzw, dtype=float)).normalized().matrix()
+        return Pose(np.asarray(self.result.platform_position[k], dtype=float), R)
+
+    def _reference_at(self, k: int, pose: Pose) -> Pose | None:
+        try:
+            return forward_kinematics(self.hexapod, self.result.L_ref[k], initial=pose, tol=1e-10).pose
+        except HexkitError:
+            return None
+
+    def render(self, force: bool = False) -> bool:
+        """Pose the scene at the current row (if it changed); returns whether it drew."""
+        k = self._k
+        key = (k, self.scene.force_colouring)
+        if not force and key == self._drawn:
+            return False
+        t0 = time.perf_counter()
+        pose = self.pose_at(k)
+        with self.server.atomic():
+            self.scene.update(pose, self.result.F[k], self._reference_at(k, pose))
+        self.frame_costs.append(time.perf_counter() - t0)
+        self._drawn = key
+        now = time.perf_counter()
+        if force or not self._playing or now >= self._next_panels:  # about 10 Hz while playing
+            self._refresh_panels(k, pose)
+            self._next_panels = now + 0.1
+        return True
+
+    def _refresh_panels(self, k: int, pose: Pose) -> None:
+        r = self.result
+        err = np.abs(r.L_ref[k] - r.L[k])
+        try:
+            cond = conditioning(effectiveness_pinocchio(self._plant, pose)).cond
+        except HexkitError:
+            cond = float("nan")
+        rows = [
+            ("sim time", fmt(float(r.t[k]), ".3f", "s")),
+            ("max \\|leg error\\|", fmt(1e3 * float(err.max()), ".3f", "mm")),
+            ("cond(G) now", f"{fmt(cond, '.2f')} (plant G)"),
+            ("closure residual", fmt(float(r.closure_residual[k]), ".1e", "m")),
+            ("max \\|force\\|", fmt(1e-3 * float(np.abs(r.F[k]).max()), ".2f", "kN")),
+            ("sample", f"{k + 1} / {r.steps}"),
+        ]
+        self.readouts.content = readouts_markdown(rows, "playing" if self._playing else "paused")
+        lo = max(0, k - _PLOT_POINTS * self._decimation)
+        idx = np.arange(lo, k + 1, self._decimation)
+        self.plots.update(r.t[idx], (r.L_ref - r.L)[idx], r.F[idx])
+
+    def _advance_clock(self) -> None:
+        with self._lock:
+            if not self._playing:
+                return
+            wall0, sim0 = self._clock
+            speed = self.speed.value
+            if not (isinstance(speed, (int, float)) and 0.05 <= speed <= 4.0):
+                speed = 1.0  # a value no slider can produce: ignore it
+            t = sim0 + (time.perf_counter() - wall0) * float(speed)
+            k = self.index_at(t)
+            self._k = k
+            at_end = k >= self.result.steps - 1
+        with self._syncing():
+            self.time_slider.value = float(self.result.t[k])
+        if at_end:
+            self.set_playing(False)
+
+    def start(self) -> None:
+        """Start the playback thread."""
+        self._clock = (time.perf_counter(), float(self.result.t[self._k]))
+        if self._thread is None:
+            self._stop.clear()
+            self._thread = threading.Thread(target=self._loop, name="hexkit-replay", daemon=True)
+            self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the playback thread (idempotent)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(5.0)
+            self._thread = None
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            start = time.perf_counter()
+            try:
+                self._advance_clock()
+                self.render()
+            except Exception as exc:  # a handle removed during shutdown; keep the thread alive otherwise
+                if self._stop.is_set():
+                    break
+                self.last_error = exc
+            self._stop.wait(max(0.0, self._period - (time.perf_counter() - start)))

@@ -1,0 +1,363 @@
+""":class:`SimulationRunner`: a closed-loop :class:`hexkit.simulation.Simulation` stepped in a
+background thread at (up to) real time, with lock-protected settings and snapshots.
+
+Timing: the simulation advances in fixed steps of ``sim.dt``; simulation time never depends on
+wall time. The thread aims at ``sim time = speed * wall time`` from the last (re-)anchoring and
+steps in chunks of at most one publishing period (1/60 s of wall time), then publishes a
+:class:`Snapshot` (at twice the display rate, so that every display frame finds a fresh one).
+When it falls behind by more than ``max_lag`` [s] of simulation time it drops the debt
+(re-anchors) instead of racing to catch up, so a slow machine runs slower than real time and
+says so through :attr:`Snapshot.real_time_factor`.
+
+Threads: only the runner thread touches the Simulation (or the caller of :meth:`advance` when no
+thread runs). Other threads (viser's GUI callbacks) only queue changes with :meth:`request`;
+the runner applies the latest value of each at the next chunk boundary, so dragging a slider
+builds at most one controller per chunk.
+
+Divergence (:class:`hexkit.errors.DivergenceError`, any other error a step raises, such as a
+singular matrix in a controller) pauses the run and keeps the state of the last good sample; listeners get
+``("diverged", message)``. A change that cannot be applied (for instance a trajectory that
+leaves the stroke) keeps the current run and sends ``("error", message)``.
+
+Sensor-noise toggle: the running Simulation keeps its state; it gets a new
+:class:`hexkit.sensors.LegSensor` whose history is seeded from the current true leg lengths and
+rates and the reference acceleration, so the switch does not kick the loop.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+import threading
+import time
+from typing import Callable
+
+import numpy as np
+
+from ..dynamics import state_to_pose_twist
+from ..effectiveness import conditioning
+from ..errors import DivergenceError, ParameterError, UnknownOptionError
+from ..kinematics import Pose, inverse_kinematics, leg_jacobian
+from ..model import HexapodModel
+from ..scenarios import SCENARIOS, Scenario, build_controller, get_scenario
+from ..sensors import LegSensor
+from ..simulation import Simulation
+from ..trajectories import leg_reference
+from .presets import (CONTROLLER_VARIANTS, MASS_SCALE_RANGE, SCENARIO_TRAJECTORY, SPEED_RANGE, TRAJECTORIES, noisy,
+                      variant_for)
+from .state import History, RunnerSettings, Snapshot
+
+__all__ = ["RunnerSettings", "SimulationRunner", "Snapshot"]
+
+
+class SimulationRunner:
+    """Runs a scenario live; see the module docstring for the timing and threading contract.
+
+    Args:
+        hexapod: The true plant model.
+        settings: Initial settings.
+        publish_hz: Snapshot rate [Hz] (at least twice the display rate).
+        history_points: Length of the rolling plot window [samples].
+        history_hz: Rate at which samples enter the plot window [Hz].
+        max_lag: Simulation time [s] the runner may fall behind before it re-anchors.
+    """
+
+    def __init__(self, hexapod: HexapodModel, settings: RunnerSettings = RunnerSettings(),
+                 publish_hz: float = 60.0, history_points: int = 300, history_hz: float = 60.0,
+                 max_lag: float = 0.1):
+        self.hexapod = hexapod
+        self.publish_period = 1.0 / publish_hz
+        self.max_lag = max_lag
+        self._history_hz = history_hz
+        self._lock = threading.Lock()  # pending, snapshot, history, listeners
+        self._sim_lock = threading.RLock()  # the Simulation itself
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._pending: dict = {}
+        self._listeners: list[Callable[[str, str], None]] = []
+        self._history = History(history_points)
+        self._validate(dataclasses.asdict(settings))
+        self._settings = settings
+        self._sim = self._build(settings)
+        self._running = True
+        self._diverged = ""
+        self._generation = 0
+        self._dirty = False  # something changed that the next snapshot must show
+        self._last_sample = None
+        self._max_residual = 0.0
+        self._rtf_window: collections.deque = collections.deque()
+        self._anchor()
+        self._snapshot = self._make_snapshot()
+
+    # ----- public API (any thread) -----
+    def add_listener(self, callback: Callable[[str, str], None]) -> None:
+        """Call ``callback(kind, message)`` on "diverged" and "error" (from the runner thread)."""
+        with self._lock:
+            self._listeners.append(callback)
+
+    def request(self, **changes) -> None:
+        """Queue changes: any :class:`RunnerSettings` field, ``running`` (bool) or ``reset``
+        (True). Choosing a scenario also selects its controller, mass scale and trajectory
+        unless given in the same call.
+
+        Raises:
+            UnknownOptionError, ParameterError: an invalid name or value (nothing is queued).
+        """
+        unknown = set(changes) - {f.name for f in dataclasses.fields(RunnerSettings)} - {"running", "reset"}
+        if unknown:
+            raise UnknownOptionError("runner setting", sorted(unknown)[0],
+                                     [f.name for f in dataclasses.fields(RunnerSettings)] + ["running", "reset"])
+        self._validate(changes)
+        if "scenario" in changes:
+            sc = get_scenario(changes["scenario"])
+            changes.setdefault("controller", variant_for(sc))
+            changes.setdefault("mass_scale", sc.mass_scale)
+            changes.setdefault("trajectory", SCENARIO_TRAJECTORY)
+        with self._lock:
+            self._pending.update(changes)
+        self._wake.set()
+
+    def play(self) -> None:
+        self.request(running=True)
+
+    def pause(self) -> None:
+        self.request(running=False)
+
+    def reset(self) -> None:
+        self.request(reset=True)
+
+    def snapshot(self) -> Snapshot:
+        """The latest published snapshot."""
+        with self._lock:
+            return self._snapshot
+
+    def history(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The plot window, oldest first: t (n,) [s], errors L_ref - L (n, 6) [m], forces (n, 6) [N]."""
+        with self._lock:
+            return self._history.ordered()
+
+    @property
+    def settings(self) -> RunnerSettings:
+        """The settings in effect (pending requests not included)."""
+        return self.snapshot().settings
+
+    def start(self) -> None:
+        """Start the runner thread (idempotent)."""
+        if self._thread is not None and self._thread.is_alive():
+            return
+        self._stop.clear()
+        self._anchor()
+        self._thread = threading.Thread(target=self._loop, name="hexkit-sim", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """Stop and join the runner thread (idempotent)."""
+        self._stop.set()
+        self._wake.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+            self._thread = None
+
+    @property
+    def simulation(self) -> Simulation:
+        """The Simulation being run (for inspection; only the runner thread may step it)."""
+        return self._sim
+
+    @property
+    def alive(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def advance(self, steps: int) -> Snapshot:
+        """Apply pending requests and take up to ``steps`` steps now, in the calling thread
+        (tests, benchmarks; not while the thread runs). Stops early on divergence or pause."""
+        with self._sim_lock:
+            self._apply_pending()
+            for _ in range(int(steps)):
+                if not self._running or not self._step():
+                    break
+            self._publish()
+        return self.snapshot()
+
+    # ----- runner thread -----
+    def _loop(self) -> None:
+        next_publish = time.perf_counter()
+        while not self._stop.is_set():
+            with self._sim_lock:
+                self._apply_pending()
+                if self._running:
+                    now = time.perf_counter()
+                    target = self._anchor_sim + (now - self._anchor_wall) * self._settings.speed
+                    if target - self._sim.t > self.max_lag:
+                        self._anchor(keep_rtf=True)  # behind: drop the debt, report it through the RTF
+                        target = self._sim.t + self.publish_period * self._settings.speed
+                    deadline = now + self.publish_period
+                    while self._running and self._sim.t < target and time.perf_counter() < deadline:
+                        if not self._step():
+                            break
+                        # Hand the GIL over between steps: otherwise the display and viser's
+                        # threads wait up to the 5 ms switch interval for each of their many
+                        # acquisitions, and a frame takes tens of milliseconds.
+                        time.sleep(0)
+                now = time.perf_counter()
+                if self._dirty or (self._running and now >= next_publish):
+                    self._publish()
+                    next_publish = now + self.publish_period
+                ahead = (self._sim.t - self._anchor_sim) / self._settings.speed - (now - self._anchor_wall)
+            if not self._running:
+                self._wake.wait(self.publish_period)
+            elif ahead > 0:
+                self._wake.wait(min(ahead, self.publish_period))
+            self._wake.clear()
+
+    def _step(self) -> bool:
+        try:
+            s = self._sim.step()
+        except Exception as exc:  # the run stops, the thread and the state stay
+            msg = str(exc) if isinstance(exc, DivergenceError) else f"{type(exc).__name__}: {exc}"
+            self._running, self._diverged, self._dirty = False, msg, True
+            self._emit("diverged", msg)
+            return False
+        self._last_sample = s
+        self._max_residual = max(self._max_residual, s.residual)
+        if self._sim.k % self._decimation == 0:
+            with self._lock:
+                self._history.add(s.t, s.L_ref - s.L, s.F)
+        return True
+
+    def _emit(self, kind: str, message: str) -> None:
+        with self._lock:
+            listeners = list(self._listeners)
+        for cb in listeners:
+            try:
+                cb(kind, message)
+            except Exception:  # a broken listener must not stop the simulation
+                pass
+
+    def _anchor(self, keep_rtf: bool = False) -> None:
+        """Aim at sim time = anchor + speed * (wall time since now)."""
+        self._anchor_wall = time.perf_counter()
+        self._anchor_sim = self._sim.t
+        if not keep_rtf:
+            self._rtf_window.clear()
+
+    # ----- applying settings (runner thread, under _sim_lock) -----
+    @staticmethod
+    def _validate(changes: dict) -> None:
+        checks = {"scenario": SCENARIOS, "trajectory": TRAJECTORIES, "controller": CONTROLLER_VARIANTS}
+        for key, choices in checks.items():
+            if key in changes and (not isinstance(changes[key], str) or changes[key] not in choices):
+                raise UnknownOptionError(key, str(changes[key]), choices)
+        for key, (lo, hi) in (("mass_scale", MASS_SCALE_RANGE), ("speed", SPEED_RANGE)):
+            if key in changes:
+                v = changes[key]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and lo <= v <= hi):
+                    raise ParameterError(key, f"must be a number in [{lo}, {hi}], got {v!r}")
+        for key in ("noise", "running", "reset"):
+            if key in changes and not isinstance(changes[key], bool):
+                raise ParameterError(key, f"must be True or False, got {changes[key]!r}")
+
+    def _scenario(self, s: RunnerSettings) -> Scenario:
+        sc = get_scenario(s.scenario)
+        v = CONTROLLER_VARIANTS[s.controller]
+        changes = dict(controller=v.kind, g_source=v.g_source, g_model=v.g_model, synchronised=v.synchronised,
+                       mass_scale=float(s.mass_scale))
+        if TRAJECTORIES[s.trajectory] is not None:
+            changes["trajectory"] = TRAJECTORIES[s.trajectory]
+        if s.noise:
+            changes["sensor"] = noisy(sc.sensor)
+        return sc.replace(**changes)
+
+    def _build(self, s: RunnerSettings) -> Simulation:
+        sim = self._scenario(s).simulation(self.hexapod)
+        self._decimation = max(1, round(1.0 / (sim.dt * self._history_hz)))
+        return sim
+
+    def _apply_pending(self) -> None:
+        with self._lock:
+            pending, self._pending = self._pending, {}
+        if not pending:
+            return
+        self._dirty = True
+        running = pending.pop("running", None)
+        reset = pending.pop("reset", False)
+        old = self._settings
+        new = dataclasses.replace(old, **pending)
+        applied = dataclasses.replace(old, speed=new.speed)  # grows as each change succeeds
+        try:
+            if (new.scenario, new.trajectory) != (old.scenario, old.trajectory):
+                self._sim = self._build(new)
+                applied, reset = new, True
+            else:
+                if (new.controller, new.mass_scale) != (old.controller, old.mass_scale):
+                    trial = dataclasses.replace(applied, controller=new.controller, mass_scale=new.mass_scale)
+                    self._sim.set_controller(build_controller(self._scenario(trial), self.hexapod))
+                    applied = trial
+                if new.noise != old.noise:
+                    trial = dataclasses.replace(applied, noise=new.noise)
+                    self._swap_sensor(self._scenario(trial).sensor)
+                    applied = trial
+        except Exception as exc:  # HexkitError mostly; the run goes on with what did apply
+            self._emit("error", f"could not apply {sorted(pending)}: {exc}")
+        self._settings = applied
+        if reset:
+            self._sim.reset()
+            self._diverged, self._last_sample, self._max_residual = "", None, 0.0
+            self._generation += 1
+            with self._lock:
+                self._history.clear()
+        if running is not None:
+            self._running = running
+            if running:
+                self._diverged = ""
+        self._anchor()
+
+    def _swap_sensor(self, params) -> None:
+        sim = self._sim
+        pose, twist = state_to_pose_twist(sim.x)
+        legs = inverse_kinematics(self.hexapod, pose, check_stroke=False)
+        Ld = leg_jacobian(legs).T @ twist.vector()
+        Ldd = leg_reference(self.hexapod, sim.trajectory, sim.t, check_stroke=False)[2]
+        gravity = getattr(sim.sensor, "gravity", None)  # keep the sensor's gravity (its IMU uses it)
+        sensor = LegSensor(params, sim.dt) if gravity is None else LegSensor(params, sim.dt, gravity)
+        sensor.reset(legs.lengths, Ld, Ldd)
+        sim.sensor_params, sim.sensor = params, sensor
+
+    # ----- snapshots -----
+    def _make_snapshot(self) -> Snapshot:
+        sim = self._sim
+        s = self._last_sample
+        if s is not None:
+            pose, ref_pose, L, L_ref, F, residual = s.pose, s.ref_pose, s.L, s.L_ref, s.F, s.residual
+            t = s.t
+        else:  # nothing stepped since the last reset: show the current state
+            pose, _ = state_to_pose_twist(sim.x)
+            L = inverse_kinematics(self.hexapod, pose, check_stroke=False).lengths
+            L_ref, _, _, ref_pose = leg_reference(self.hexapod, sim.trajectory, sim.t, check_stroke=False)
+            F, residual, t = sim.F, 0.0, sim.t
+        G = getattr(sim.controller, "last_G", None)
+        source = "controller G_n"
+        if G is None:
+            G, source = sim.plant.effectiveness(), "plant G"
+        now = time.perf_counter()
+        rtf = float("nan")
+        if self._running:
+            w = self._rtf_window
+            w.append((now, sim.t))
+            while len(w) > 2 and now - w[0][0] > 1.0:
+                w.popleft()
+            if len(w) >= 2 and w[-1][0] - w[0][0] > 0.2:
+                rtf = (w[-1][1] - w[0][1]) / (w[-1][0] - w[0][0])
+        return Snapshot(float(t), sim.k, self._generation, self._running, self._diverged,
+                        Pose(np.array(pose.position), np.array(pose.rotation)),
+                        Pose(np.array(ref_pose.position), np.array(ref_pose.rotation)),
+                        np.array(L), np.array(L_ref), np.array(F), float(residual), self._max_residual,
+                        conditioning(G).cond, source, rtf, self._settings,
+                        getattr(sim.controller, "name", type(sim.controller).__name__))
+
+    def _publish(self) -> None:
+        snap = self._make_snapshot()
+        with self._lock:
+            self._snapshot = snap
+        self._dirty = False

@@ -1,0 +1,102 @@
+"""The data the simulation runner shares with the display: the user's settings, the published
+:class:`Snapshot`, and the rolling plot window (:class:`History`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ..kinematics import Pose
+from .presets import CONTROLLER_VARIANTS, SCENARIO_TRAJECTORY
+
+__all__ = ["History", "RunnerSettings", "Snapshot"]
+
+
+@dataclass(frozen=True)
+class RunnerSettings:
+    """What the user chose.
+
+    Attributes:
+        scenario: Name in :data:`hexkit.scenarios.SCENARIOS`.
+        trajectory: Key of :data:`hexkit.viewer.presets.TRAJECTORIES` (default: the scenario's).
+        controller: Key of :data:`hexkit.viewer.presets.CONTROLLER_VARIANTS`.
+        mass_scale: Controller's platform mass and inertia / true ones [-].
+        speed: Target simulation seconds per wall second [-].
+        noise: Sensor noise and quantisation on (:func:`hexkit.viewer.presets.noisy`).
+    """
+
+    scenario: str = "paper-nominal"
+    trajectory: str = SCENARIO_TRAJECTORY
+    controller: str = next(iter(CONTROLLER_VARIANTS))
+    mass_scale: float = 1.0
+    speed: float = 1.0
+    noise: bool = False
+
+
+class Snapshot(NamedTuple):
+    """The state published to the display, at most ``publish_hz`` times a second.
+
+    Attributes:
+        t: Simulation time [s]. steps: samples taken since the last reset.
+        generation: Increments on reset or rebuild (the plots start over).
+        running: Not paused. diverged: why the run stopped ("" if it did not).
+        pose, ref_pose: True and reference platform pose (T_base_platform).
+        L, L_ref, F: Leg lengths, their references [m] and the held forces [N], (6,) each.
+        residual: Closure residual of the last step [m]; max_residual: its max since reset [m].
+        cond_G: Condition number of the controller's G_n (the plant's G for controllers
+            without one, see ``cond_source``).
+        real_time_factor: Simulation seconds per wall second over the last second (nan while
+            paused or just started).
+        settings: The settings in effect. controller_name: the controller's own name.
+    """
+
+    t: float
+    steps: int
+    generation: int
+    running: bool
+    diverged: str
+    pose: Pose
+    ref_pose: Pose
+    L: np.ndarray
+    L_ref: np.ndarray
+    F: np.ndarray
+    residual: float
+    max_residual: float
+    cond_G: float
+    cond_source: str
+    real_time_factor: float
+    settings: RunnerSettings
+    controller_name: str
+
+    @property
+    def max_abs_error(self) -> float:
+        """max_i |L_ref,i - L_i| in [m]."""
+        return float(np.max(np.abs(self.L_ref - self.L)))
+
+
+class History:
+    """Fixed-size ring buffers of t [s], leg errors L_ref - L [m] and forces [N]."""
+
+    def __init__(self, capacity: int):
+        self.t = np.full(capacity, np.nan)
+        self.error = np.full((capacity, 6), np.nan)
+        self.F = np.full((capacity, 6), np.nan)
+        self.n = 0
+
+    def clear(self) -> None:
+        self.n = 0
+
+    def add(self, t: float, error: np.ndarray, F: np.ndarray) -> None:
+        i = self.n % self.t.size
+        self.t[i], self.error[i], self.F[i] = t, error, F
+        self.n += 1
+
+    def ordered(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        cap = self.t.size
+        if self.n <= cap:
+            idx = np.arange(self.n)
+        else:
+            idx = (np.arange(cap) + self.n) % cap
+        return self.t[idx].copy(), self.error[idx].copy(), self.F[idx].copy()

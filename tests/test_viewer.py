@@ -1,0 +1,338 @@
+"""The viewer without a browser: visuals, scene poses, the simulation runner, replay, the
+command line. Servers listen on loopback with port 0 (a free port) and are always stopped."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import hexkit as hk
+from hexkit.cli import main as cli_main
+from hexkit.kinematics import inverse_kinematics, pose_from_offset
+from hexkit.scenarios import get_scenario
+from hexkit.simulation import SimResult
+from hexkit.trajectories import sample_leg_reference
+from hexkit.urdf import write_urdf
+from hexkit.viewer.app import main as app_main
+from hexkit.viewer.presets import CONTROLLER_VARIANTS, NOISE, TRAJECTORIES
+from hexkit.viewer.runner import RunnerSettings, SimulationRunner
+from hexkit.viewer.scene import HexapodScene, force_colours, wxyz_from_rotation
+from hexkit.viewer.visuals import load_visuals
+
+from conftest import SMALL_PLATFORM
+
+viser = pytest.importorskip("viser")
+
+# From hexkit.urdf: cylinder visual centre 0.65 m above the lower gimbal, piston visual centre
+# 0.8 m below the upper gimbal, both on the leg axis.
+CYLINDER_CENTRE, PISTON_CENTRE = 0.65, 0.8
+
+
+@pytest.fixture
+def server():
+    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        yield s
+    finally:
+        s.stop()
+
+
+@pytest.fixture(scope="module")
+def visuals(hexapod):
+    return load_visuals(hexapod)
+
+
+def test_visuals_cover_the_srs_urdf(hexapod, visuals):
+    """Every SRS visual is read, with the right role: base plate static, 6 cylinders and 6
+    pistons on legs 0-5, the platform disc and cockpit on the platform."""
+    roles = [v.role for v in visuals]
+    assert roles.count("static") == 1 and roles.count("leg") == 12 and roles.count("body") == 2
+    legs = sorted(v.leg for v in visuals if v.role == "leg")
+    assert legs == sorted(list(range(6)) * 2)
+    assert {v.link for v in visuals if v.role == "body"} == {"platform"}
+    assert len({v.key for v in visuals if v.role == "leg"}) == 2  # two batched groups
+
+
+def test_scene_poses_legs_on_the_ik_leg_axes(hexapod, visuals, server):
+    """The batched leg visuals sit where the analytic IK puts the legs (Pinocchio FK of the
+    closed configuration against b_i + 0.65 s_i and upper_i - 0.8 s_i), and the platform node
+    at the pose."""
+    scene = HexapodScene(server.scene, hexapod, visuals)
+    pose = pose_from_offset(hexapod, [0.12, -0.05, 0.08, 0.04, -0.03, 0.1])
+    writes = scene.update(pose, np.zeros(6), pose)
+    assert writes == 8
+    legs = inverse_kinematics(hexapod, pose)
+    b = hexapod.geometry.lower_joints
+    expected = {round(CYLINDER_CENTRE, 3): b + CYLINDER_CENTRE * legs.units,
+                round(PISTON_CENTRE, 3): legs.upper_world - PISTON_CENTRE * legs.units}
+    groups = scene.leg_instance_positions()
+    assert len(groups) == 2
+    matched = 0
+    for positions in groups:
+        for centres in expected.values():
+            if np.allclose(positions, centres, atol=1e-12):
+                matched += 1
+    assert matched == 2
+    position, wxyz = scene.body_pose("platform")
+    assert_allclose(position, pose.position, atol=1e-14)
+    assert_allclose(np.abs(wxyz @ wxyz_from_rotation(pose.rotation)), 1.0, atol=1e-14)
+
+
+def test_scene_builds_for_another_urdf(tmp_path, server):
+    """A differently sized platform following the closure convention draws and poses too."""
+    path = write_urdf(tmp_path / "small.urdf", hk.SRSParams(**SMALL_PLATFORM))
+    small = hk.load(path)
+    scene = HexapodScene(server.scene, small)
+    pose = pose_from_offset(small, [0.05, 0.02, -0.03, 0.0, 0.02, 0.0])
+    scene.update(pose)
+    assert_allclose(scene.body_pose("platform")[0], pose.position, atol=1e-14)
+    scene.remove()
+
+
+def test_force_colours_blend_and_saturate():
+    """Zero force keeps the base colour; +scale is red, -scale blue; beyond saturates."""
+    base = np.array([100.0, 100.0, 100.0])
+    c = force_colours(base, np.array([0.0, 3e4, -3e4, 9e4, -9e4, 1.5e4]), 3e4)
+    assert c.dtype == np.uint8 and c.shape == (6, 3)
+    assert_allclose(c[0], base)
+    assert c[1, 0] > 200 and c[1, 2] < 50  # red
+    assert c[2, 2] > 200 and c[2, 0] < 50  # blue
+    assert_allclose(c[3], c[1]) and assert_allclose(c[4], c[2])
+    assert_allclose(c[5], np.round(0.5 * base + 0.5 * np.array([230, 40, 30])))
+
+
+def test_runner_steps_at_fixed_dt_and_publishes(hexapod):
+    """advance(n) takes n steps of sim.dt; the snapshot carries the state, cond(G) and a
+    decimated plot window; closure residual stays tiny."""
+    runner = SimulationRunner(hexapod)
+    snap = runner.advance(120)
+    assert snap.steps == 120
+    assert_allclose(snap.t, 119 * runner.simulation.dt, rtol=1e-12)
+    assert snap.running and not snap.diverged
+    assert 7.0 < snap.cond_G < 10.0  # SRS neutral cond(G) ~8 (DESIGN.md section 3)
+    assert snap.max_residual < 1e-8
+    t, err, F = runner.history()
+    assert t.size == 120 // 17 and err.shape == (t.size, 6) and F.shape == (t.size, 6)
+    assert np.all(np.diff(t) > 0)
+
+
+def test_runner_switches_controller_mass_noise_and_scenario(hexapod):
+    """Requests change the running simulation without resetting it (controller, mass, noise)
+    or restart it (scenario: which also brings its controller and mass)."""
+    runner = SimulationRunner(hexapod)
+    runner.advance(50)
+    runner.request(controller="NDI (computed torque)")
+    snap = runner.advance(10)
+    assert snap.controller_name.startswith("NDI") and snap.steps == 60
+    runner.request(mass_scale=1.5)
+    snap = runner.advance(10)
+    assert runner.simulation.controller.mass_scale == 1.5 and snap.steps == 70
+    runner.request(noise=True)
+    snap = runner.advance(10)
+    assert runner.simulation.sensor_params.noise_std == NOISE["noise_std"] and snap.steps == 80
+    assert snap.max_abs_error < 1e-3
+    runner.request(scenario="paper-mass50")
+    snap = runner.advance(5)
+    assert snap.steps == 5 and snap.generation == 1
+    assert snap.settings.mass_scale == 1.5
+    assert CONTROLLER_VARIANTS[snap.settings.controller].g_source == "setpoint"
+    assert snap.settings.noise  # kept across the scenario change
+
+
+def test_every_preset_trajectory_stays_in_the_stroke(hexapod):
+    """The GUI's trajectories keep every leg inside its stroke over 10 s."""
+    times = np.linspace(0.0, 10.0, 2001)
+    for name, trajectory in TRAJECTORIES.items():
+        if trajectory is not None:
+            sample_leg_reference(hexapod, trajectory, times)  # raises StrokeError otherwise
+
+
+@pytest.mark.parametrize("label", list(CONTROLLER_VARIANTS))
+def test_every_controller_variant_tracks(hexapod, label):
+    """Each GUI controller runs the paper circle for 0.2 s without diverging."""
+    snap = SimulationRunner(hexapod, RunnerSettings(controller=label)).advance(200)
+    assert not snap.diverged and snap.max_abs_error < 1e-3
+
+
+@pytest.mark.parametrize("changes", [
+    {"mass_scale": float("nan")}, {"mass_scale": 10.0}, {"speed": -1.0}, {"controller": "LQR"},
+    {"scenario": "nope"}, {"trajectory": "zigzag"}, {"noise": "yes"}, {"colour": 1},
+])
+def test_runner_rejects_invalid_values(hexapod, changes):
+    """Invalid requests raise a HexkitError naming the problem and change nothing."""
+    runner = SimulationRunner(hexapod)
+    before = runner.snapshot().settings
+    with pytest.raises(hk.HexkitError):
+        runner.request(**changes)
+    assert runner.advance(1).settings == before
+
+
+def test_runner_divergence_pauses_and_keeps_state(hexapod):
+    """A diverging step pauses the run, keeps the last good state, tells the listeners; Reset
+    starts over."""
+    runner = SimulationRunner(hexapod)
+    runner.advance(20)
+    events = []
+    runner.add_listener(lambda kind, msg: events.append((kind, msg)))
+    x_before = runner.simulation.x.copy()
+    runner.simulation.divergence_limit = 1e-12  # any error now counts as divergence
+    snap = runner.advance(10)
+    assert not snap.running and "diverged" in snap.diverged and snap.steps == 20
+    assert events and events[0][0] == "diverged"
+    assert_allclose(runner.simulation.x, x_before, rtol=0, atol=0)
+    runner.simulation.divergence_limit = 0.1
+    runner.request(reset=True, running=True)
+    snap = runner.advance(5)
+    assert snap.running and not snap.diverged and snap.steps == 5
+
+
+def test_runner_keeps_running_when_a_change_cannot_be_applied(hexapod, monkeypatch):
+    """A trajectory that starts outside the stroke is refused with an "error" event; the
+    current run goes on unchanged."""
+    from hexkit.trajectories import Sine
+    from hexkit.viewer import presets
+
+    monkeypatch.setitem(presets.TRAJECTORIES, "too high", Sine("z", 2.0, 0.5, phase=np.pi / 2))
+    runner = SimulationRunner(hexapod)
+    runner.advance(10)
+    events = []
+    runner.add_listener(lambda kind, msg: events.append((kind, msg)))
+    runner.request(trajectory="too high", speed=0.5)
+    snap = runner.advance(10)
+    assert events and events[0][0] == "error" and "stroke" in events[0][1]
+    assert snap.steps == 20 and snap.generation == 0 and snap.running
+    assert snap.settings.trajectory != "too high" and snap.settings.speed == 0.5
+
+
+def test_runner_thread_never_runs_ahead_of_wall_time(hexapod):
+    """In its thread the simulation advances, and sim time never exceeds speed x wall time
+    (it may lag on a busy machine)."""
+    runner = SimulationRunner(hexapod, RunnerSettings(speed=0.5))
+    start = time.perf_counter()
+    runner.start()
+    try:
+        time.sleep(0.6)
+        snap = runner.snapshot()
+        elapsed = time.perf_counter() - start
+    finally:
+        runner.stop()
+    assert not runner.alive
+    assert 0 < snap.t <= 0.5 * elapsed + 2 * runner.simulation.dt
+
+
+def test_live_viewer_rejects_invalid_gui_values(hexapod, visuals, server):
+    """Values a browser may send outside the widgets' ranges are refused and the widgets put
+    back; valid ones reach the runner."""
+    from hexkit.viewer.live import LiveViewer
+
+    viewer = LiveViewer(server, hexapod, visuals=visuals, start_paused=True)
+    viewer.mass.value = float("nan")
+    viewer.controller.value = "not a controller"
+    viewer.force_scale.value = -5.0
+    assert viewer.mass.value == 1.0
+    assert viewer.controller.value == next(iter(CONTROLLER_VARIANTS))
+    assert viewer.force_scale.value == 30.0
+    viewer.mass.value = 0.5
+    assert viewer.runner.advance(0).settings.mass_scale == 0.5
+    viewer.scenario.value = "ndi-mass50"  # brings its controller and mass into the GUI
+    assert viewer.controller.value == "NDI (computed torque)" and viewer.mass.value == 1.5
+    assert viewer.runner.advance(0).settings.scenario == "ndi-mass50"
+    assert viewer.render(force=True)
+    viewer.refresh_panels()
+    assert "sim time" in viewer.readouts.content
+    viewer.stop()
+
+
+@pytest.fixture(scope="module")
+def short_result(hexapod, tmp_path_factory):
+    """A 0.08 s run of paper-nominal, saved and loaded back."""
+    result = get_scenario("paper-nominal").simulation(hexapod).run(0.08)
+    path = result.save(tmp_path_factory.mktemp("replay") / "short.npz")
+    return path, SimResult.load(path)
+
+
+def test_replay_shows_the_final_pose(hexapod, visuals, server, short_result):
+    """Seeking the replay to its end puts the platform node at the saved final pose."""
+    from hexkit.viewer.replay import ReplayViewer
+
+    _, result = short_result
+    viewer = ReplayViewer(server, hexapod, result, visuals, start_paused=True)
+    viewer.seek(result.t[-1])
+    assert viewer.index == result.steps - 1
+    assert viewer.render()
+    position, wxyz = viewer.scene.body_pose("platform")
+    q = result.platform_quat_xyzw[-1]
+    assert_allclose(position, result.platform_position[-1], atol=1e-14)
+    assert_allclose(np.abs(wxyz @ np.array([q[3], q[0], q[1], q[2]])), 1.0, atol=1e-12)
+    assert viewer.time_slider.value == pytest.approx(result.t[-1])
+    viewer.seek(1e9)  # beyond the end: clipped
+    assert viewer.index == result.steps - 1
+
+
+def test_replay_plays_to_the_end_and_stops(hexapod, visuals, server, short_result):
+    """Playing advances along the run and pauses on the last sample."""
+    from hexkit.viewer.replay import ReplayViewer
+
+    _, result = short_result
+    viewer = ReplayViewer(server, hexapod, result, visuals)
+    viewer.speed.value = 2.0
+    viewer.start()
+    try:
+        deadline = time.time() + 10.0
+        while viewer.index < result.steps - 1 and time.time() < deadline:
+            time.sleep(0.02)
+    finally:
+        viewer.stop()
+    assert viewer.index == result.steps - 1 and viewer.pause_button.label == "Play"
+    assert viewer.last_error is None
+
+
+def test_replay_rejects_an_empty_result(hexapod, server):
+    """A result without samples is refused with a HexkitError."""
+    from hexkit.viewer.replay import ReplayViewer
+
+    e6, e3 = np.zeros((0, 6)), np.zeros((0, 3))
+    empty = SimResult("x", 1e-3, np.zeros(0), e6, e6, e6, e6, e6, e3, np.zeros((0, 4)), e3, e3, np.zeros(0))
+    with pytest.raises(hk.HexkitError, match="no samples"):
+        ReplayViewer(server, hexapod, empty)
+
+
+def test_max_seconds_exits_live_and_replay(short_result, capsys):
+    """--max-seconds makes both modes exit 0 by themselves, after printing the real URL."""
+    path, _ = short_result
+    assert app_main(["--port", "0", "--max-seconds", "0.3"]) == 0
+    assert cli_main(["view", "--port", "0", "--max-seconds", "0.3", "--replay", str(path), "--paused"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("hexkit viewer (") == 2 and "http://127.0.0.1:" in out
+
+
+def test_port_busy_prints_the_port_actually_used(capsys):
+    """With the requested port taken, the viewer serves on another one and says so."""
+    blocker = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        busy = blocker.get_port()
+        assert app_main(["--port", str(busy), "--max-seconds", "0.2"]) == 0
+    finally:
+        blocker.stop()
+    out = capsys.readouterr().out
+    line = next(l for l in out.splitlines() if l.startswith("hexkit viewer"))
+    assert f"(port {busy} was busy)" in line and f":{busy} " not in line
+
+
+@pytest.mark.parametrize("argv", [
+    ["--port", "70000"], ["--display-hz", "0"], ["--max-seconds", "-1"], ["--max-seconds", "nan"],
+    ["--host", "256.1.1.1"], ["--scenario", "nope"], ["--replay", "/nonexistent/run.npz"], ["--urdf", "/nonexistent.urdf"],
+])
+def test_bad_options_exit_2_without_serving(argv, capsys):
+    """Bad input gives exit code 2 and one error line, quickly (no server left retrying)."""
+    result = {}
+    t = threading.Thread(target=lambda: result.setdefault("rc", cli_main(["view"] + argv)), daemon=True)
+    t.start()
+    t.join(20.0)
+    assert result.get("rc") == 2
+    err = capsys.readouterr().err
+    assert "error" in err and "Traceback" not in err
