@@ -53,4 +53,7 @@ class NdiController:
         G = self._plant.effectiveness()
         self.last_G = G
         nu = self.gains.virtual_control(measurement, reference)
-        return np.linalg.solve(G, nu - acc.leg)
+        try:
+            return np.linalg.solve(G, nu - acc.leg)
+        except np.linalg.LinAlgError:
+            raise SingularPoseError(f"nominal G is singular at t = {measurement.t:.4f} s") from None

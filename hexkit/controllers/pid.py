@@ -15,7 +15,7 @@ import numpy as np
 
 from ..dynamics import ConstrainedDynamics
 from ..effectiveness import effectiveness_pinocchio
-from ..errors import ParameterError
+from ..errors import ParameterError, SingularPoseError
 from ..kinematics import Pose, Twist
 from ..model import HexapodModel
 
@@ -67,5 +67,8 @@ class PidController:
         F = self.kp * e + self.ki * self._integral + self.kd * (reference.Ld - measurement.Ld)
         if self.gains.gravity_feedforward:
             acc = self._plant.accelerations(reference.pose, Twist.zero(), np.zeros(6))
-            F = F + np.linalg.solve(self._plant.effectiveness(), -acc.leg)
+            try:
+                F = F + np.linalg.solve(self._plant.effectiveness(), -acc.leg)
+            except np.linalg.LinAlgError:
+                raise SingularPoseError(f"G is singular at the reference pose, t = {measurement.t:.4f} s") from None
         return F
