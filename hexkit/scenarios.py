@@ -8,6 +8,11 @@ All paper scenarios run the paper's reference (horizontal circle, radius 0.5 m, 
 1000 Hz on the plant with joint friction (the paper's detailed SRS model has friction; the
 values are assumed, :class:`hexkit.params.FrictionParams`), lengths measured and differentiated
 numerically as on the SRS.
+
+The ``realistic-*`` scenarios go beyond the paper (measured lengths with noise and quantisation,
+first-order-lag actuators, a Butterworth filter on the acceleration estimate) to show why INDI's
+F_0 must be synchronised with the filtered acceleration. They are listed by ``hexkit scenarios``
+but are not in :data:`PAPER_SCENARIOS` (what ``hexkit paper`` runs).
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from .actuators import ActuatorParams
 from .controllers import IndiController, LoopGains, NdiController, PidController, PidGains
 from .errors import ParameterError, UnknownOptionError
 from .model import HexapodModel
@@ -23,7 +29,8 @@ from .sensors import SensorParams
 from .simulation import Simulation
 from .trajectories import Circle, Trajectory
 
-__all__ = ["CONTROLLERS", "SCENARIOS", "PAPER_SCENARIOS", "Scenario", "build_controller", "get_scenario"]
+__all__ = ["CONTROLLERS", "PAPER_SCENARIOS", "REALISTIC_ACTUATOR", "REALISTIC_SENSOR", "SCENARIOS", "Scenario",
+           "build_controller", "get_scenario"]
 
 CONTROLLERS = ("indi", "ndi", "pid")
 
@@ -42,6 +49,9 @@ class Scenario:
         trajectory: reference. duration: default run length [s]. rate_hz: control rate [Hz].
         friction: true plant friction (None: frictionless). sensor: sensor model.
         paper_figure: the paper figure it reproduces, if any.
+        actuator: actuator model of the plant, also the controller's nominal actuator model
+            (None: ideal force generators, the paper).
+        plant_substeps: RK4 plant steps per control period (1: the paper's set-up).
     """
 
     name: str
@@ -59,10 +69,17 @@ class Scenario:
     friction: FrictionParams | None = field(default_factory=FrictionParams)
     sensor: SensorParams = SensorParams()
     paper_figure: str = ""
+    actuator: ActuatorParams | None = None
+    plant_substeps: int = 1
 
     def __post_init__(self):
         if self.controller not in CONTROLLERS:
             raise UnknownOptionError("controller", self.controller, CONTROLLERS)
+        if self.actuator is not None and not isinstance(self.actuator, ActuatorParams):
+            raise ParameterError("actuator", f"must be None or an ActuatorParams, got {type(self.actuator).__name__}")
+        v = self.plant_substeps
+        if isinstance(v, bool) or not (isinstance(v, int) and v >= 1):
+            raise ParameterError("plant_substeps", f"must be an int >= 1, got {v!r}")
         for name in ("mass_scale", "duration", "rate_hz"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v == v and abs(v) != float("inf") and v > 0):
@@ -77,20 +94,24 @@ class Scenario:
                 "g_source": self.g_source, "g_model": self.g_model, "synchronised": self.synchronised,
                 "friction": dataclasses.asdict(self.friction) if self.friction else None,
                 "sensor": dataclasses.asdict(self.sensor), "trajectory": repr(self.trajectory)}
+        if self.actuator is not None:
+            meta["actuator"] = dataclasses.asdict(self.actuator)
         return Simulation(hexapod, build_controller(self, hexapod), self.trajectory, rate_hz=self.rate_hz,
-                          sensor=self.sensor, friction=self.friction, name=self.name, meta=meta)
+                          sensor=self.sensor, friction=self.friction, name=self.name, meta=meta,
+                          actuator=self.actuator, substeps=self.plant_substeps)
 
 
 def build_controller(s: Scenario, hexapod: HexapodModel):
     """The controller a scenario describes."""
     if s.controller == "indi":
-        return IndiController(hexapod, s.gains, s.g_source, s.g_model, s.mass_scale, s.sensor, s.synchronised)
+        return IndiController(hexapod, s.gains, s.g_source, s.g_model, s.mass_scale, s.sensor, s.synchronised,
+                              rate_hz=s.rate_hz, actuator=s.actuator)
     if s.controller == "ndi":
         return NdiController(hexapod, s.gains, s.mass_scale)
     return PidController(hexapod, s.pid_gains, s.mass_scale)
 
 
-_LIST = [
+_PAPER_LIST = [
     Scenario("paper-nominal", "INDI, G from the true state, full model (Figs. 4-5)", paper_figure="4-5"),
     Scenario("paper-setpoint", "INDI, G at the set-point, platform-only M_s (Eq. 24, Fig. 6)",
              g_source="setpoint", g_model="platform", paper_figure="6"),
@@ -104,8 +125,36 @@ _LIST = [
              mass_scale=1.5),
     Scenario("pid-nominal", "leg-space PID with gravity feed-forward, 4 Hz", controller="pid"),
 ]
+
+# Beyond the paper (issue 6): realistic sensors and actuators.
+# Sensor: 1 um white noise and 1 um quantisation (magnetostrictive leg sensors resolve ~1-2 um).
+# Acceleration filter, 2nd-order Butterworth at 40 Hz: at 1 kHz it brings the noise of the second
+# difference from 2.5 m/s^2 rms down to 0.036 m/s^2, well under the 0.24 m/s^2 the 8 Hz outer
+# loop takes in anyway through Kd and the rate estimate; its low-frequency group delay,
+# sqrt(2) / (2 pi 40 Hz) = 5.6 ms, is that of the actuator (5.3 ms); it is 5x the outer-loop
+# bandwidth, and it stays below the Nyquist frequency down to a 100 Hz control rate.
+# Actuator: first-order lag at 30 Hz (tau = 5.3 ms), inside the tens-of-Hz force-loop bandwidths
+# of servo-hydraulic flight-simulator actuators (their servo valves have 100-200 Hz spool
+# bandwidths, which caps any loop around them well below that), about 4x the outer loop.
+# Measured on the 2 s circle, the max leg error stays within 0.016-0.028 mm for cut-offs of
+# 10-100 Hz and true actuator bandwidths of 15-100 Hz against the 30 Hz model (hexkit.studies).
+REALISTIC_SENSOR = SensorParams(noise_std=1e-6, quantisation=1e-6, accel_filter_hz=40.0)
+REALISTIC_ACTUATOR = ActuatorParams(bandwidth_hz=30.0)
+
+_BEYOND_LIST = [
+    Scenario("realistic-sync", "paper-setpoint + 1 um noise/quantisation, 30 Hz actuator lag, 40 Hz filter on "
+             "L_ddot and F_0, F_0 from the actuator model", g_source="setpoint", g_model="platform",
+             sensor=REALISTIC_SENSOR, actuator=REALISTIC_ACTUATOR),
+    Scenario("realistic-unsync", "as realistic-sync but the filter on L_ddot only, F_0 = last command (diverges)",
+             g_source="setpoint", g_model="platform", sensor=REALISTIC_SENSOR, actuator=REALISTIC_ACTUATOR,
+             synchronised=False),
+    Scenario("realistic-hydraulic", "as realistic-sync, servo-hydraulic actuators (valve, oil compressibility); "
+             "INDI keeps its 30 Hz lag model", g_source="setpoint", g_model="platform", sensor=REALISTIC_SENSOR,
+             actuator=ActuatorParams(bandwidth_hz=30.0, model="hydraulic")),
+]
+_LIST = _PAPER_LIST + _BEYOND_LIST
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in _LIST}
-PAPER_SCENARIOS = tuple(s.name for s in _LIST)
+PAPER_SCENARIOS = tuple(s.name for s in _PAPER_LIST)  # what `hexkit paper` runs
 
 
 def get_scenario(name: str) -> Scenario:

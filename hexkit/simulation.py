@@ -1,11 +1,21 @@
 """Sampled-data closed loop: a controller at a fixed rate (default 1000 Hz) on the constrained
 plant, forces held over each period (zero-order hold), the plant integrated by RK4
-(:meth:`hexkit.dynamics.ConstrainedDynamics.step`, one step per control period).
+(:meth:`hexkit.dynamics.ConstrainedDynamics.step`, one step per control period, or
+``substeps`` equal steps).
 
 Simulation time is independent of wall time. At t = 0 the plant sits on the reference pose and
 twist and the actuators hold the force the true plant needs to follow the reference acceleration
 (so runs start without a transient). A run stops, keeping what it logged, when it diverges: a
 non-finite value, a leg outside its stroke, or a leg error above ``divergence_limit``.
+
+With an actuator model (:mod:`hexkit.actuators`) the *command* is held over the period and the
+applied force evolves inside it: for the lag model the plant's RK4 stages evaluate its
+closed-form response at their own times; the hydraulic model's state is integrated with the
+plant state by one joint RK4 (:func:`hexkit.actuators.rk4_coupled`), since its pressure depends
+on the leg velocity. ``Sample.F`` and ``SimResult.F`` are then the applied force averaged over
+[t_k, t_k+1) (what the legs get; for a held force that is the force itself, so the row meaning
+of DESIGN.md is kept), ``F_cmd`` the command issued at t_k. Without an actuator model they are
+the same array, as before. ``Simulation.F`` is the force applied at the current time.
 """
 
 from __future__ import annotations
@@ -19,6 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .actuators import ActuatorParams, HydraulicActuator, make_actuator, rk4_coupled
 from .controllers.base import Controller, ReferenceSample
 from .dynamics import ConstrainedDynamics, state_from_pose, state_to_pose_twist
 from .errors import DivergenceError, HexkitError, ParameterError
@@ -36,8 +47,10 @@ class Sample(NamedTuple):
 
     Attributes:
         t: [s]. L, Ld: true leg lengths and rates (6,). L_ref, Ld_ref: references (6,).
-        F: applied forces (6,) [N]. pose, twist: true platform state. ref_pose: reference pose.
+        F: applied forces (6,) [N], mean over [t_k, t_k+1). pose, twist: true platform state.
+        ref_pose: reference pose.
         residual: closure residual of the plant configuration [m].
+        F_cmd: force command issued at t_k (6,) [N] (equals F without an actuator model).
     """
 
     t: float
@@ -50,6 +63,7 @@ class Sample(NamedTuple):
     twist: object
     ref_pose: Pose
     residual: float
+    F_cmd: np.ndarray | None = None
 
 
 _ARRAYS = ("t", "L", "Ldot", "L_ref", "Ldot_ref", "F", "platform_position", "platform_quat_xyzw",
@@ -70,6 +84,8 @@ class SimResult:
             origin [m] and orientation in the base frame, origin velocity [m/s], angular
             velocity [rad/s], base frame.
         closure_residual: closure gap of the plant configuration per sample [m].
+        F_cmd: force commands [N] (N, 6) when the run had an actuator model (F is then the applied
+            force averaged over the period), else None. Saved as the optional npz key ``F_cmd``.
         diverged: whether the run stopped early; message: why.
         wall_time: [s]. meta: scenario, parameters, controller, hexkit version.
     """
@@ -91,6 +107,7 @@ class SimResult:
     message: str = ""
     wall_time: float = 0.0
     meta: dict = field(default_factory=dict)
+    F_cmd: np.ndarray | None = None
 
     @property
     def error(self) -> np.ndarray:
@@ -125,7 +142,8 @@ class SimResult:
         tmp = path.with_name(path.name + ".tmp.npz")
         meta = dict(self.meta, scenario=self.scenario, dt_s=self.dt, diverged=self.diverged, message=self.message,
                     wall_time_s=self.wall_time)
-        np.savez_compressed(tmp, **{k: getattr(self, k) for k in _ARRAYS}, meta=json.dumps(meta))
+        extra = {} if self.F_cmd is None else {"F_cmd": self.F_cmd}
+        np.savez_compressed(tmp, **{k: getattr(self, k) for k in _ARRAYS}, **extra, meta=json.dumps(meta))
         os.replace(tmp, path)
         return path
 
@@ -138,12 +156,13 @@ class SimResult:
         try:
             with np.load(path, allow_pickle=False) as z:
                 arrays = {k: z[k] for k in _ARRAYS}
+                F_cmd = z["F_cmd"] if "F_cmd" in z.files else None
                 meta = json.loads(str(z["meta"]))
         except (KeyError, ValueError, OSError) as exc:
             raise HexkitError(f"{path}: not a hexkit result file ({exc})") from None
         return cls(scenario=meta.get("scenario", "?"), dt=float(meta.get("dt_s", 0.0)), **arrays,
                    diverged=bool(meta.get("diverged", False)), message=meta.get("message", ""),
-                   wall_time=float(meta.get("wall_time_s", 0.0)), meta=meta)
+                   wall_time=float(meta.get("wall_time_s", 0.0)), meta=meta, F_cmd=F_cmd)
 
 
 class Simulation:
@@ -153,18 +172,26 @@ class Simulation:
         hexapod: The true plant model.
         controller: Any :class:`hexkit.controllers.Controller`.
         trajectory: Platform reference.
-        rate_hz: Control rate [Hz]; the plant takes one RK4 step per period.
+        rate_hz: Control rate [Hz]; the plant takes ``substeps`` RK4 steps per period.
         sensor: Leg-length sensor model.
         friction: Joint friction of the true plant (None: frictionless).
         divergence_limit: Leg error [m] beyond which the run counts as diverged.
+        actuator: Actuator model between command and leg force (None: ideal force generators).
+        substeps: RK4 plant steps per control period (>= 1; 1 is the paper's set-up).
     """
 
     def __init__(self, hexapod: HexapodModel, controller: Controller, trajectory: Trajectory,
                  rate_hz: float = 1000.0, sensor: SensorParams = SensorParams(),
                  friction: FrictionParams | None = None, divergence_limit: float = 0.1,
-                 name: str = "custom", meta: dict | None = None):
+                 name: str = "custom", meta: dict | None = None, actuator: ActuatorParams | None = None,
+                 substeps: int = 1):
         if not (np.isfinite(rate_hz) and rate_hz > 0):
             raise ParameterError("rate_hz", f"must be finite and > 0, got {rate_hz!r}")
+        if isinstance(substeps, bool) or not (isinstance(substeps, int) and substeps >= 1):
+            raise ParameterError("substeps", f"must be an int >= 1, got {substeps!r}")
+        if actuator is not None and not isinstance(actuator, ActuatorParams):
+            raise ParameterError("actuator", f"must be None or an ActuatorParams, got {type(actuator).__name__}")
+        self.actuator_params, self.substeps = actuator, substeps
         if not (np.isfinite(divergence_limit) and divergence_limit > 0):
             raise ParameterError("divergence_limit", f"must be finite and > 0, got {divergence_limit!r}")
         self.hexapod, self.controller, self.trajectory = hexapod, controller, trajectory
@@ -183,7 +210,13 @@ class Simulation:
         L, Ld, Ldd, _ = leg_reference(self.hexapod, self.trajectory, 0.0)
         acc = self.plant.accelerations(pose, twist, np.zeros(6))
         self.F = np.linalg.solve(self.plant.effectiveness(), Ldd - acc.leg)
-        self.sensor = LegSensor(self.sensor_params, self.dt)
+        self.actuator = None
+        if self.actuator_params is not None:
+            self.actuator = make_actuator(self.actuator_params)
+            self.actuator.reset(self.F, Ld)
+            self.F = self.actuator.force.copy()
+        self.F_cmd = self.F.copy()
+        self.sensor = LegSensor(self.sensor_params, self.dt, self.hexapod.model.gravity.linear)
         self.sensor.reset(L, Ld, Ldd)
         self.controller.reset(self.F)
 
@@ -212,9 +245,11 @@ class Simulation:
         legs = inverse_kinematics(h, pose, check_stroke=False)
         L = legs.lengths
         Ld = leg_jacobian(legs).T @ twist.vector()
-        Ldd = None
-        if self.sensor_params.acceleration == "true":
-            Ldd = self.plant.accelerations(pose, twist, self.F).leg
+        Ldd = platform = None
+        if self.sensor_params.acceleration == "true" or self.sensor_params.imu is not None:
+            acc = self.plant.accelerations(pose, twist, self.F)
+            Ldd = acc.leg
+            platform = (pose.rotation, twist.omega, acc.linear, acc.angular)
         err = np.abs(reference.L - L)
         g = h.geometry
         out = (L < g.min_length) | (L > g.max_length)
@@ -227,18 +262,52 @@ class Simulation:
             else:
                 why = f"leg error {err.max() * 1e3:.1f} mm above the {self.divergence_limit * 1e3:.0f} mm limit"
             raise DivergenceError(f"diverged at t = {t:.4f} s: {why}", t)
-        meas = self.sensor.measure(t, L, Ld, Ldd, pose)
+        meas = self.sensor.measure(t, L, Ld, Ldd, pose, platform)
         F = np.asarray(self.controller.step(meas, reference), dtype=float)
         if not np.all(np.isfinite(F)):
             raise DivergenceError(f"diverged at t = {t:.4f} s: controller returned non-finite forces", t)
         try:
-            x_next = self.plant.step(self.x, F, self.dt, t)
+            x_next, applied = self._advance(F, t)
         except HexkitError as exc:
             raise DivergenceError(f"diverged at t = {t:.4f} s: {exc}", t) from None
         residual = self.plant.closure_residual()
-        self.F, self.x = F, x_next
+        self.x, self.F_cmd = x_next, F
+        self.F = F if self.actuator is None else self.actuator.force.copy()
         self.k += 1
-        return Sample(t, L, Ld, reference.L, reference.Ld, F, pose, twist, reference.pose, residual)
+        return Sample(t, L, Ld, reference.L, reference.Ld, applied, pose, twist, reference.pose, residual, F)
+
+    def _advance(self, F: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The plant (and actuator) state one control period on, the command ``F`` held, and the
+        mean applied force over the period."""
+        n, act = self.substeps, self.actuator
+        h = self.dt / n
+        x = self.x
+        if act is None:
+            for i in range(n):
+                x = self.plant.step(x, F, h, t + i * h)
+            return x, F
+        if isinstance(act, HydraulicActuator):
+            u = act.clip_command(F)
+            z = act.z
+            mean = np.zeros(6)
+            for _ in range(n):
+                x, z, m = rk4_coupled(lambda xs, zs: self.plant.derivative(xs, act.force_of(zs)),
+                                      lambda xs, zs: act.derivative(zs, u, self._leg_rates(xs)), x, z, h,
+                                      mean_of=act.force_of)
+                mean += m / n
+            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
+                raise HexkitError(f"plant or actuator state became non-finite at t = {t + self.dt:.4f} s")
+            act.z = z
+            return x, mean
+        profile = act.profile(F)
+        for i in range(n):
+            x = self.plant.step(x, lambda ts, _x: profile(ts - t), h, t + i * h)
+        iv = act.advance(F, self.dt)
+        return x, 0.5 * (iv.rising + iv.falling)
+
+    def _leg_rates(self, x: np.ndarray) -> np.ndarray:
+        pose, twist = state_to_pose_twist(x)
+        return leg_jacobian(inverse_kinematics(self.hexapod, pose, check_stroke=False)).T @ twist.vector()
 
     def run(self, duration: float, progress: bool = False, raise_on_divergence: bool = False) -> SimResult:
         """Run ``duration`` [s] from the current state; checks the whole reference against the
@@ -256,7 +325,7 @@ class Simulation:
         log = {k: np.zeros((n,) + s) for k, s in (
             ("L", (6,)), ("Ldot", (6,)), ("L_ref", (6,)), ("Ldot_ref", (6,)), ("F", (6,)),
             ("platform_position", (3,)), ("platform_quat_xyzw", (4,)), ("platform_velocity", (3,)),
-            ("platform_omega", (3,)), ("closure_residual", ()))}
+            ("platform_omega", (3,)), ("closure_residual", ()), ("F_cmd", (6,)))}
         bar = None
         if progress:
             from tqdm import tqdm
@@ -275,6 +344,7 @@ class Simulation:
             log["platform_position"][i], log["platform_quat_xyzw"][i] = x[:3], x[3:7] / np.linalg.norm(x[3:7])
             log["platform_velocity"][i], log["platform_omega"][i] = x[7:10], x[10:13]
             log["closure_residual"][i] = s.residual
+            log["F_cmd"][i] = s.F_cmd
             done = i + 1
             if bar is not None:
                 bar.update(1)
@@ -285,8 +355,11 @@ class Simulation:
 
         meta = dict(self.meta, controller=getattr(self.controller, "name", type(self.controller).__name__),
                     rate_hz=1.0 / self.dt, hexkit_version=__version__, urdf=str(self.hexapod.urdf_path))
+        if self.substeps != 1:
+            meta["plant_substeps"] = self.substeps
+        F_cmd = None if self.actuator is None else log["F_cmd"][:done]
         result = SimResult(self.name, self.dt, times[:done], *(log[k][:done] for k in _ARRAYS[1:]),
-                           diverged=diverged, message=message, wall_time=wall, meta=meta)
+                           diverged=diverged, message=message, wall_time=wall, meta=meta, F_cmd=F_cmd)
         if diverged and raise_on_divergence:
             raise DivergenceError(message, float(times[done]) if done < n else float(times[-1]), result)
         return result

@@ -11,15 +11,34 @@ with the true acceleration, F_{k-1}. ``synchronised=False`` uses F_{k-1} whateve
 naive choice, kept to show why alignment matters). With G_n = G the loop then has the companion
 eigenvalues of z^2 - mu (z + 1) / 2 (synchronised) or z - mu (naive) per eigenvalue mu of
 I - G_n^-1 G; see :mod:`hexkit.analysis` for the margin.
+
+Beyond the paper (synchronised filtering, Smeur, de Croon and Chu, "Adaptive incremental
+nonlinear dynamic inversion for attitude control of micro air vehicles", JGCD 39(3), 2016):
+
+- Actuator dynamics (``actuator``, an :class:`hexkit.actuators.ActuatorParams`): the applied
+  force is not the command, and it is not measured. The controller runs its own copy of the
+  nominal actuator model (a first-order lag with the same saturations;
+  :meth:`~hexkit.actuators.ActuatorParams.nominal_lag` for the hydraulic model) on its commands
+  and takes F_0 from the modelled force, weighted over the two periods exactly as the second
+  difference weights the acceleration (:class:`hexkit.actuators.IntervalForces`). With
+  saturation this is also the anti-windup: F_0 never runs ahead of what the actuator can give.
+- Acceleration filter (the sensor's ``accel_filter_hz``): the aligned F_0 sequence passes through
+  an identical Butterworth filter, so that L_ddot_0 and F_0 carry the same lag and their
+  difference, the disturbance estimate, stays consistent.
+
+``synchronised=False`` still means F_0 = the last command, unfiltered, whatever the sensor and
+actuator: only the acceleration is filtered.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..actuators import ActuatorParams, LagActuator
 from ..dynamics import ConstrainedDynamics
 from ..effectiveness import effectiveness_pinocchio, effectiveness_platform_only
-from ..errors import SingularPoseError, UnknownOptionError
+from ..errors import ParameterError, SingularPoseError, UnknownOptionError
+from ..filters import ButterworthLowPass
 from ..kinematics import Pose
 from ..model import HexapodModel
 from ..newton_euler import MassProperties
@@ -43,27 +62,47 @@ class IndiController:
         mass_scale: Nominal platform mass and inertia / true ones.
         sensor: The sensor the measured acceleration comes from (for the F_0 alignment).
         synchronised: Align F_0 with the acceleration estimate (default) or use F_{k-1}.
+        rate_hz: Control rate in [Hz] (for the acceleration filter and the actuator model).
+        actuator: Nominal actuator model (None: ideal force generators, the paper).
     """
 
     def __init__(self, hexapod: HexapodModel, gains: LoopGains = LoopGains(), g_source: str = "state",
                  g_model: str = "full", mass_scale: float = 1.0, sensor: SensorParams = SensorParams(),
-                 synchronised: bool = True):
+                 synchronised: bool = True, rate_hz: float = 1000.0, actuator: ActuatorParams | None = None):
         if g_source not in G_SOURCES:
             raise UnknownOptionError("G source", g_source, G_SOURCES)
         if g_model not in G_MODELS:
             raise UnknownOptionError("G model", g_model, G_MODELS)
+        if not (isinstance(rate_hz, (int, float)) and np.isfinite(rate_hz) and rate_hz > 0):
+            raise ParameterError("rate_hz", f"must be a finite number > 0, got {rate_hz!r}")
         self.hexapod, self.gains = hexapod, gains
         self.g_source, self.g_model, self.mass_scale = g_source, g_model, mass_scale
+        self.synchronised, self.dt = synchronised, 1.0 / rate_hz
         self.name = f"INDI ({g_source} G, {g_model} model, mass x{mass_scale:g})"
         nominal = hexapod.with_platform_scale(mass_scale) if mass_scale != 1.0 else hexapod
         self._plant = ConstrainedDynamics(nominal) if g_model == "full" else None
         self._mp = MassProperties.from_model(nominal)
-        if sensor.acceleration == "true" or not synchronised:
+        self._true_acc = sensor.acceleration == "true"
+        if self._true_acc or not synchronised:
             self._weights = {1: 1.0}
         else:
             d = sensor.delay_samples
             self._weights = {1 + d: 0.5, 2 + d: 0.5}
         self._history = [np.zeros(6)] * (max(self._weights) + 1)
+        # The controller's copy of the actuator (only when it has dynamics or saturation).
+        self._actuator = None
+        if synchronised and actuator is not None and not (actuator.is_ideal and actuator.force_limit_N is None):
+            self._actuator = LagActuator(actuator.nominal_lag())
+            self._intervals = []
+        self._filter = None
+        if synchronised and sensor.accel_filter_hz is not None:
+            self._filter = ButterworthLowPass(sensor.accel_filter_hz, rate_hz)
+        extras = [x for x, on in (("actuator model", self._actuator is not None), ("filtered F_0", self._filter is not None))
+                  if on]
+        if not synchronised and (sensor.accel_filter_hz is not None or actuator is not None):
+            extras.append("unsynchronised")
+        if extras:
+            self.name = self.name[:-1] + ", " + ", ".join(extras) + ")"
         g = hexapod.geometry
         self._neutral = Pose(g.neutral_position, g.neutral_rotation)
         self._G_neutral = None
@@ -76,12 +115,31 @@ class IndiController:
         return effectiveness_platform_only(self.hexapod, self._mp, pose)
 
     def reset(self, forces: np.ndarray) -> None:
-        self._history = [np.asarray(forces, dtype=float).copy() for _ in self._history]
+        forces = np.asarray(forces, dtype=float)
+        self._history = [forces.copy() for _ in self._history]
+        if self._actuator is not None:
+            self._actuator.reset(forces)
+            F = self._actuator.force
+            n = max(self._weights) + 1
+            self._intervals = [self._actuator.interval(F, self.dt) for _ in range(n)]
+        if self._filter is not None:
+            self._filter.reset(self._aligned_force() if self._actuator is not None else forces)
+
+    def _aligned_force(self) -> np.ndarray:
+        """F_0 before filtering: the force the acceleration estimate measured."""
+        if self._actuator is None:
+            h = self._history
+            return sum(w * h[-j] for j, w in self._weights.items())
+        iv = self._intervals
+        if self._true_acc:
+            return iv[-1].end  # the modelled force at t_k
+        # Second difference at k: triangle over [t_{k-2-d}, t_{k-d}] (IntervalForces).
+        j = min(self._weights)  # 1 + d
+        return 0.5 * iv[-j - 1].rising + 0.5 * iv[-j].falling
 
     def force_base(self) -> np.ndarray:
-        """F_0 (6,) [N], aligned with the acceleration measurement."""
-        h = self._history
-        return sum(w * h[-j] for j, w in self._weights.items())
+        """F_0 (6,) [N], aligned with the acceleration measurement (before filtering)."""
+        return self._aligned_force()
 
     def step(self, measurement, reference) -> np.ndarray:
         if self.g_source == "neutral":
@@ -97,7 +155,13 @@ class IndiController:
             dF = np.linalg.solve(G, nu - measurement.Ldd)
         except np.linalg.LinAlgError:
             raise SingularPoseError(f"nominal G is singular at t = {measurement.t:.4f} s") from None
-        F = self.force_base() + dF
+        F0 = self._aligned_force()
+        if self._filter is not None:
+            F0 = self._filter.step(F0)
+        F = F0 + dF
         self._history.append(F)
         del self._history[0]
+        if self._actuator is not None:
+            self._intervals.append(self._actuator.advance(F, self.dt))
+            del self._intervals[0]
         return F

@@ -1,0 +1,154 @@
+"""Parameter studies built on scenarios: plain functions of (scenario, values) -> list of dicts.
+
+Each study runs one simulation per value, from a copy of the scenario with one thing changed,
+and returns the JSON summary of :meth:`hexkit.simulation.SimResult.summary` per run, plus the
+value and ``meets_2mm`` (the paper's max leg error bound, 2e-3 m, met over the whole run without
+divergence). A value the scenario cannot take (e.g. a filter cut-off above the Nyquist frequency
+of a low control rate) gives an entry with ``"error"`` instead of failing the whole study.
+
+:func:`rate_study` is the time-scale-separation question of the paper ("at a practical sampling
+rate the time scale separation principle holds"): measured, not assumed.
+:func:`predicted_rate_limit` is the second route to the same number: the rate at which the
+INDI-linearised, sampled outer loop loses stability (:func:`sampled_loop_radius`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from .errors import HexkitError, ParameterError
+from .model import HexapodModel
+from .scenarios import Scenario
+
+__all__ = ["PAPER_BOUND_M", "predicted_rate_limit", "rate_study", "sampled_loop_radius", "scenario_study"]
+
+PAPER_BOUND_M = 2e-3
+"""The paper's tracking bound: max leg error within 2e-3 m (Sect. 4, Figs. 5-7)."""
+
+
+def scenario_study(scenario: Scenario, field: str, values, duration: float | None = None,
+                   hexapod: HexapodModel | None = None) -> list[dict]:
+    """Run ``scenario`` with ``field`` set to each of ``values``.
+
+    Args:
+        scenario: The base preset.
+        field: A :class:`hexkit.scenarios.Scenario` field name (e.g. "rate_hz", "actuator").
+        values: The values to try.
+        duration: Run length [s] (default: the scenario's).
+        hexapod: The loaded model (default: :func:`hexkit.load`).
+
+    Returns:
+        One dict per value: ``{field: value (repr for non-numbers), **summary, "meets_2mm": bool}``,
+        or ``{field: value, "error": message}`` when the scenario rejects the value.
+    """
+    if field not in Scenario.__dataclass_fields__:
+        raise ParameterError("field", f"not a Scenario field: {field!r}")
+    hexapod = hexapod or _load()
+    out = []
+    for v in values:
+        key = v if isinstance(v, (int, float, str, bool)) or v is None else repr(v)
+        try:
+            s = scenario.replace(**{field: v})
+            result = s.simulation(hexapod).run(duration or s.duration)
+        except HexkitError as exc:
+            out.append({field: key, "error": str(exc)})
+            continue
+        summary = result.summary()
+        ok = (not result.diverged) and math.isfinite(summary["max_abs_leg_error_m"]) \
+            and summary["max_abs_leg_error_m"] <= PAPER_BOUND_M
+        out.append({field: key, **summary, "meets_2mm": bool(ok)})
+    return out
+
+
+def rate_study(scenario: Scenario, rates, duration: float | None = 2.0, hexapod: HexapodModel | None = None,
+               plant_substeps: int | None = None, filter_cap: float | None = None) -> list[dict]:
+    """The scenario at each control rate in ``rates`` [Hz].
+
+    Args:
+        scenario, duration, hexapod: as :func:`scenario_study` (duration defaults to 2 s here).
+        plant_substeps: If given, overrides the scenario's RK4 plant steps per control period
+            (to keep the plant integration fine while the controller is slow).
+        filter_cap: If given, the acceleration filter cut-off is capped at ``filter_cap`` x rate
+            (e.g. 0.3), so that rates whose Nyquist frequency is below the scenario's cut-off still
+            run; without it those rates give an ``"error"`` entry.
+
+    Returns:
+        As :func:`scenario_study`, plus ``accel_filter_hz`` (the cut-off used, or None).
+    """
+    import dataclasses
+
+    hexapod = hexapod or _load()
+    if plant_substeps is not None:
+        scenario = scenario.replace(plant_substeps=plant_substeps)
+    out = []
+    for r in rates:
+        s = scenario
+        fc = s.sensor.accel_filter_hz
+        if filter_cap is not None and fc is not None and fc > filter_cap * float(r):
+            fc = filter_cap * float(r)
+            s = s.replace(sensor=dataclasses.replace(s.sensor, accel_filter_hz=fc))
+        entry = scenario_study(s, "rate_hz", [float(r)], duration, hexapod)[0]
+        entry["accel_filter_hz"] = fc
+        out.append(entry)
+    return out
+
+
+def _load():
+    from .model import load
+
+    return load()
+
+
+def sampled_loop_radius(omega_dt: float, damping: float = 0.9, ratio: float = 1.0) -> float:
+    """Spectral radius of the INDI-linearised loop of one leg-space mode, per unit of time.
+
+    The model behind the rate limit: with ideal length sensors and a plant whose acceleration
+    is L_ddot = G F (b constant, G constant), synchronised INDI makes the acceleration over
+    [t_k, t_k+1) equal a_k = (1 - lambda) (a_k-1 + a_k-2) / 2 + lambda nu_k per eigenvalue
+    lambda (``ratio``) of G G_n^-1; nu_k is the PD law of Eq. (17) on the measured L_k and the
+    rate estimate (1.5 L_k - 2 L_k-1 + 0.5 L_k-2) / dt of :mod:`hexkit.sensors`, and L, L_dot
+    integrate a_k exactly (zero-order hold). State (L_k, L_dot_k, L_k-1, L_k-2, a_k-1, a_k-2).
+
+    Args:
+        omega_dt: Outer-loop natural frequency times the control period, 2 pi f_bw / f_s [-].
+        damping: Outer-loop damping ratio [-].
+        ratio: An eigenvalue lambda of G G_n^-1 [-] (1: exact model).
+
+    Returns:
+        The largest |eigenvalue| of the one-sample transition matrix (> 1: unstable).
+    """
+    import numpy as np
+
+    w, lam = float(omega_dt), float(ratio)
+    kp, kd = w * w, 2.0 * damping * w  # in units of dt = 1
+    nu = np.array([-kp - 1.5 * kd, 0.0, 2.0 * kd, -0.5 * kd, 0.0, 0.0])
+    meas = np.array([0.0, 0.0, 0.0, 0.0, 0.5, 0.5])  # second difference = G F_0 (synchronised)
+    a = meas + lam * (nu - meas)
+    A = np.zeros((6, 6))
+    A[0] = np.array([1.0, 1.0, 0, 0, 0, 0]) + 0.5 * a
+    A[1] = np.array([0.0, 1.0, 0, 0, 0, 0]) + a
+    A[2, 0] = A[3, 2] = 1.0
+    A[4] = a
+    A[5, 4] = 1.0
+    return float(max(abs(np.linalg.eigvals(A))))
+
+
+def predicted_rate_limit(bandwidth_hz: float, damping: float = 0.9, ratios=(1.0,)) -> float:
+    """Lowest control rate [Hz] at which :func:`sampled_loop_radius` stays below 1 for every
+    ratio in ``ratios`` (the eigenvalues of G G_n^-1), by bisection on omega dt."""
+    import numpy as np
+
+    def stable(wdt: float) -> bool:
+        return all(sampled_loop_radius(wdt, damping, lam) < 1.0 for lam in ratios)
+
+    lo, hi = 1e-3, 1e-3
+    while stable(hi):
+        lo, hi = hi, 2.0 * hi
+        if hi > 10.0:
+            raise ParameterError("ratios", "the sampled loop is stable at every rate tried")
+    if not stable(lo):
+        raise ParameterError("ratios", "the sampled loop is unstable even at a very high rate")
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return float(2.0 * np.pi * bandwidth_hz / lo)
