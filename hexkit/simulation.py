@@ -229,12 +229,24 @@ class Simulation:
         controller.reset(self.F)
         self.controller = controller
 
+    def set_sensor(self, params: SensorParams) -> None:
+        """Swap the sensor model mid-run; its history is seeded from the current true leg
+        motion (rates from the state, accelerations from the reference)."""
+        pose, twist = state_to_pose_twist(self.x)
+        legs = inverse_kinematics(self.hexapod, pose, check_stroke=False)
+        Ld = leg_jacobian(legs).T @ twist.vector()
+        Ldd = leg_reference(self.hexapod, self.trajectory, self.t, check_stroke=False)[2]
+        sensor = LegSensor(params, self.dt, self.hexapod.model.gravity.linear)
+        sensor.reset(legs.lengths, Ld, Ldd)
+        self.sensor_params, self.sensor = params, sensor
+
     def step(self, reference: ReferenceSample | None = None) -> Sample:
         """Measure, control, and advance the plant by one period.
 
         Raises:
-            DivergenceError: non-finite values, a leg outside the stroke, or a leg error above
-                ``divergence_limit`` (the state is left at the last good sample).
+            DivergenceError: non-finite values, a leg outside the stroke, a leg error above
+                ``divergence_limit``, or a controller failure such as a singular G (the state is
+                left at the last good sample).
         """
         t = self.t
         h = self.hexapod
@@ -263,7 +275,10 @@ class Simulation:
                 why = f"leg error {err.max() * 1e3:.1f} mm above the {self.divergence_limit * 1e3:.0f} mm limit"
             raise DivergenceError(f"diverged at t = {t:.4f} s: {why}", t)
         meas = self.sensor.measure(t, L, Ld, Ldd, pose, platform)
-        F = np.asarray(self.controller.step(meas, reference), dtype=float)
+        try:
+            F = np.asarray(self.controller.step(meas, reference), dtype=float)
+        except HexkitError as exc:  # e.g. SingularPoseError, ConvergenceError of NDI's FK
+            raise DivergenceError(f"stopped at t = {t:.4f} s: controller failed: {exc}", t) from None
         if not np.all(np.isfinite(F)):
             raise DivergenceError(f"diverged at t = {t:.4f} s: controller returned non-finite forces", t)
         try:

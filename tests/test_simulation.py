@@ -149,3 +149,28 @@ def test_bad_controller_inputs():
         Simulation(h, IndiController(h), Circle()).run(-1.0)
     with pytest.raises(hk.ParameterError, match="rate_hz"):
         Simulation(h, IndiController(h), Circle(), rate_hz=float("nan"))
+
+
+def test_controller_failure_stops_the_run_and_keeps_data(hexapod):
+    """A controller that hits a singular G mid-run stops the run with a message naming the time
+    and the cause, and keeps the samples before it (no traceback from deep inside)."""
+
+    class FailsAt50:
+        name = "fails at step 50"
+
+        def __init__(self):
+            self.inner = IndiController(hexapod)
+
+        def reset(self, forces):
+            self.inner.reset(forces)
+            self.k = 0
+
+        def step(self, m, r):
+            self.k += 1
+            if self.k > 50:
+                raise hk.SingularPoseError("nominal G is singular")
+            return self.inner.step(m, r)
+
+    r = Simulation(hexapod, FailsAt50(), Circle()).run(0.2)
+    assert r.diverged and r.steps == 50
+    assert "t = 0.0500 s" in r.message and "singular" in r.message

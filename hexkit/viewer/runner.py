@@ -38,10 +38,9 @@ import numpy as np
 from ..dynamics import state_to_pose_twist
 from ..effectiveness import conditioning
 from ..errors import DivergenceError, ParameterError, UnknownOptionError
-from ..kinematics import Pose, inverse_kinematics, leg_jacobian
+from ..kinematics import Pose, inverse_kinematics
 from ..model import HexapodModel
 from ..scenarios import SCENARIOS, Scenario, build_controller, get_scenario
-from ..sensors import LegSensor
 from ..simulation import Simulation
 from ..trajectories import leg_reference
 from .presets import (CONTROLLER_VARIANTS, MASS_SCALE_RANGE, SCENARIO_TRAJECTORY, SPEED_RANGE, TRAJECTORIES, noisy,
@@ -314,15 +313,7 @@ class SimulationRunner:
         self._anchor()
 
     def _swap_sensor(self, params) -> None:
-        sim = self._sim
-        pose, twist = state_to_pose_twist(sim.x)
-        legs = inverse_kinematics(self.hexapod, pose, check_stroke=False)
-        Ld = leg_jacobian(legs).T @ twist.vector()
-        Ldd = leg_reference(self.hexapod, sim.trajectory, sim.t, check_stroke=False)[2]
-        gravity = getattr(sim.sensor, "gravity", None)  # keep the sensor's gravity (its IMU uses it)
-        sensor = LegSensor(params, sim.dt) if gravity is None else LegSensor(params, sim.dt, gravity)
-        sensor.reset(legs.lengths, Ld, Ldd)
-        sim.sensor_params, sim.sensor = params, sensor
+        self._sim.set_sensor(params)
 
     # ----- snapshots -----
     def _make_snapshot(self) -> Snapshot:
