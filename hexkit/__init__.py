@@ -16,6 +16,8 @@ from .analysis import (
     reach_limits,
     sample_workspace,
 )
+from .actuators import ActuatorParams, HydraulicParams
+from .controllers import IndiController, LoopGains, NdiController, PidController, PidGains
 from .dynamics import ConstrainedDynamics, state_from_pose, state_to_pose_twist
 from .effectiveness import (
     conditioning,
@@ -45,6 +47,13 @@ from .kinematics import (
 from .model import HexapodModel, default_urdf_path, load
 from .newton_euler import MassProperties, closed_form_accelerations
 from .params import FrictionParams, SRSParams
+from .scenarios import SCENARIOS, Scenario, get_scenario
+from .sensors import ImuParams, SensorParams
+from .serial import load_serial_robot
+from .simulation import SimResult, Simulation
+from .studies import rate_study
+from .sweeps import run_sweep
+from .trajectories import Circle, FilteredStep, PoseSeries, Sine
 from .urdf import generate_urdf
 
 try:
@@ -53,18 +62,35 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+source"
 
 __all__ = [
+    "ActuatorParams",
+    "Circle",
     "ConditioningMap",
     "ConstrainedDynamics",
     "ConvergenceError",
     "DivergenceError",
+    "FilteredStep",
     "FrictionParams",
     "HexapodModel",
     "HexkitError",
+    "HydraulicParams",
+    "ImuParams",
+    "IndiController",
+    "LoopGains",
     "MassProperties",
     "ModelError",
+    "NdiController",
     "ParameterError",
+    "PidController",
+    "PidGains",
     "Pose",
+    "PoseSeries",
+    "SCENARIOS",
     "SRSParams",
+    "Scenario",
+    "SensorParams",
+    "SimResult",
+    "Simulation",
+    "Sine",
     "SingularPoseError",
     "StrokeError",
     "Twist",
@@ -80,13 +106,17 @@ __all__ = [
     "effectiveness_platform_only",
     "forward_kinematics",
     "generate_urdf",
+    "get_scenario",
     "grid_offsets",
     "inverse_kinematics",
     "leg_jacobian",
     "load",
+    "load_serial_robot",
     "pose_from_offset",
     "random_offsets",
+    "rate_study",
     "reach_limits",
+    "run_sweep",
     "sample_workspace",
     "state_from_pose",
     "state_to_pose_twist",
