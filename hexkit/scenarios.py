@@ -52,6 +52,8 @@ class Scenario:
         actuator: actuator model of the plant, also the controller's nominal actuator model
             (None: ideal force generators, the paper).
         plant_substeps: RK4 plant steps per control period (1: the paper's set-up).
+        indi_actuator_model: INDI takes F_0 from its own copy of ``actuator`` run on its
+            commands (Smeur et al. 2016); False: from the (filtered) commands themselves.
     """
 
     name: str
@@ -71,6 +73,7 @@ class Scenario:
     paper_figure: str = ""
     actuator: ActuatorParams | None = None
     plant_substeps: int = 1
+    indi_actuator_model: bool = True
 
     def __post_init__(self):
         if self.controller not in CONTROLLERS:
@@ -105,7 +108,7 @@ def build_controller(s: Scenario, hexapod: HexapodModel):
     """The controller a scenario describes."""
     if s.controller == "indi":
         return IndiController(hexapod, s.gains, s.g_source, s.g_model, s.mass_scale, s.sensor, s.synchronised,
-                              rate_hz=s.rate_hz, actuator=s.actuator)
+                              rate_hz=s.rate_hz, actuator=s.actuator if s.indi_actuator_model else None)
     if s.controller == "ndi":
         return NdiController(hexapod, s.gains, s.mass_scale)
     return PidController(hexapod, s.pid_gains, s.mass_scale)
@@ -151,6 +154,9 @@ _BEYOND_LIST = [
     Scenario("realistic-hydraulic", "as realistic-sync, servo-hydraulic actuators (valve, oil compressibility); "
              "INDI keeps its 30 Hz lag model", g_source="setpoint", g_model="platform", sensor=REALISTIC_SENSOR,
              actuator=ActuatorParams(bandwidth_hz=30.0, model="hydraulic")),
+    Scenario("realistic-sync-cmd", "as realistic-sync, F_0 from the filtered commands (no actuator model in INDI)",
+             g_source="setpoint", g_model="platform", sensor=REALISTIC_SENSOR, actuator=REALISTIC_ACTUATOR,
+             indi_actuator_model=False),
 ]
 _LIST = _PAPER_LIST + _BEYOND_LIST
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in _LIST}

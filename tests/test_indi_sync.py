@@ -218,3 +218,16 @@ def test_rate_study_reports_invalid_filter_rates_and_caps_them(hexapod):
     assert "error" in bad and "accel_filter_hz" in bad["error"]
     ok, = rate_study(sc, [60.0], duration=0.05, hexapod=hexapod, filter_cap=0.3)
     assert "error" not in ok and ok["accel_filter_hz"] == pytest.approx(18.0) and ok["steps"] == 3
+
+
+def test_indi_without_actuator_model_is_selectable(hexapod):
+    """Scenario.indi_actuator_model=False builds an INDI without its own actuator model (F_0
+    from the filtered commands): realistic-sync-cmd differs from realistic-sync only there and
+    also meets the paper's bound on a short run."""
+    a, b = SCENARIOS["realistic-sync"], SCENARIOS["realistic-sync-cmd"]
+    assert a.replace(name=b.name, description=b.description, indi_actuator_model=False) == b
+    assert b.simulation(hexapod).controller._actuator is None
+    assert a.simulation(hexapod).controller._actuator is not None
+    r = b.simulation(hexapod).run(1.0)
+    assert not r.diverged and np.abs(r.error).max() < PAPER_BOUND_M
+    assert not np.array_equal(r.F, a.simulation(hexapod).run(1.0).F)
