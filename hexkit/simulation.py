@@ -33,7 +33,7 @@ from .actuators import ActuatorParams, HydraulicActuator, make_actuator, rk4_cou
 from .controllers.base import Controller, ReferenceSample
 from .dynamics import ConstrainedDynamics, state_from_pose, state_to_pose_twist
 from .errors import DivergenceError, HexkitError, ParameterError
-from .kinematics import Pose, inverse_kinematics, leg_jacobian
+from .kinematics import Pose, configuration, inverse_kinematics, leg_jacobian
 from .model import HexapodModel
 from .params import FrictionParams
 from .sensors import LegSensor, SensorParams
@@ -324,6 +324,24 @@ class Simulation:
         pose, twist = state_to_pose_twist(x)
         return leg_jacobian(inverse_kinematics(self.hexapod, pose, check_stroke=False)).T @ twist.vector()
 
+    def _log_final_row(self, log: dict, i: int, x: np.ndarray, ref, t: float) -> int:
+        """Log the state at which a run stopped (so the summary includes the error that stopped
+        it); the force is the one still held. Returns 1 if logged, 0 if the state is unusable."""
+        if not np.all(np.isfinite(x)):
+            return 0
+        pose, twist = state_to_pose_twist(x)
+        legs = inverse_kinematics(self.hexapod, pose, check_stroke=False)
+        if not np.all(np.isfinite(legs.lengths)):
+            return 0
+        q, _ = configuration(self.hexapod, pose, legs=legs, check_stroke=False)
+        log["L"][i], log["Ldot"][i] = legs.lengths, leg_jacobian(legs).T @ twist.vector()
+        log["L_ref"][i], log["Ldot_ref"][i] = ref.L[i], ref.Ld[i]
+        log["F"][i], log["F_cmd"][i] = self.F, self.F_cmd
+        log["platform_position"][i], log["platform_quat_xyzw"][i] = x[:3], x[3:7] / np.linalg.norm(x[3:7])
+        log["platform_velocity"][i], log["platform_omega"][i] = x[7:10], x[10:13]
+        log["closure_residual"][i] = self.hexapod.closure_residuals(self.plant.workspace, q).max()
+        return 1
+
     def run(self, duration: float, progress: bool = False, raise_on_divergence: bool = False) -> SimResult:
         """Run ``duration`` [s] from the current state; checks the whole reference against the
         stroke before the first step.
@@ -335,6 +353,8 @@ class Simulation:
         if not (np.isfinite(duration) and duration > 0):
             raise ParameterError("duration", f"must be finite and > 0, got {duration!r}")
         n = int(round(duration / self.dt))
+        if n == 0:
+            raise ParameterError("duration", f"{duration!r} s is shorter than one control period ({self.dt:g} s)")
         times = (self.k + np.arange(n)) * self.dt
         ref = sample_leg_reference(self.hexapod, self.trajectory, times)
         log = {k: np.zeros((n,) + s) for k, s in (
@@ -345,7 +365,7 @@ class Simulation:
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=n, desc=self.name, unit="step", leave=False, mininterval=0.5)
+            bar = tqdm(total=n, desc=self.name, unit="step", leave=False, mininterval=0.5, disable=None)
         diverged, message, done = False, "", 0
         start = time.perf_counter()
         for i in range(n):
@@ -354,6 +374,7 @@ class Simulation:
                 s = self.step(ReferenceSample(times[i], ref.L[i], ref.Ld[i], ref.Ldd[i], Pose(ref.position[i], ref.rotation[i])))
             except DivergenceError as exc:
                 diverged, message = True, str(exc)
+                done = i + self._log_final_row(log, i, x, ref, times[i])
                 break
             log["L"][i], log["Ldot"][i], log["L_ref"][i], log["Ldot_ref"][i], log["F"][i] = s.L, s.Ld, s.L_ref, s.Ld_ref, s.F
             log["platform_position"][i], log["platform_quat_xyzw"][i] = x[:3], x[3:7] / np.linalg.norm(x[3:7])

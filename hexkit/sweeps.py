@@ -440,7 +440,7 @@ def run_sweep(scenario, axis: str, values: Sequence[float] | None = None, durati
     if progress and todo:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(todo), desc=f"{plan.base.name} {plan.axis.name}", unit="case")
+        bar = tqdm(total=len(todo), desc=f"{plan.base.name} {plan.axis.name}", unit="case", disable=None)
     try:
         with contextlib.closing(_outcomes(plan, todo, executor, workers)) as outcomes:
             for i, summary, error in outcomes:

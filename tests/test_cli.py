@@ -65,6 +65,13 @@ def test_simulate_with_csv_reference(tmp_path):
     (["simulate", "--scenario", "paper-nominal", "--srs-frame"], "--reference"),
     (["simulate"], "required"),
     (["simulate", "--scenario", "paper-nominal", "--bandwidth-hz", "nan"], "bandwidth_hz"),
+    (["simulate", "--scenario", "pid-nominal", "--bandwidth-hz", "20"], "PID scenario"),
+    (["simulate", "--scenario", "paper-nominal", "--duration", "0.0005"], "shorter than one control period"),
+    (["simulate", "--scenario", "paper-nominal", "--out", "/nonexistent-dir/x.npz"], "does not exist"),
+    (["simulate", "--scenario", "paper-nominal", "--json", "/nonexistent-dir/x.json"], "does not exist"),
+    (["urdf", "--out", "/nonexistent-dir/a.urdf"], "does not exist"),
+    (["paper", "--json", "/nonexistent-dir/p.json"], "does not exist"),
+    (["condition", "--plot", "/nonexistent-dir/c.png"], "does not exist"),
     (["paper", "--scenarios", "paper-nominal", "bogus"], "unknown scenario"),
     (["frobnicate"], "invalid choice"),
 ])
@@ -96,3 +103,14 @@ def test_paper_writes_table_figures_and_json(tmp_path, capsys):
     for s in obj["scenarios"]:
         assert (out / f"{s['scenario']}.png").is_file() and (out / f"{s['scenario']}.npz").is_file()
     assert (out / "comparison.png").is_file() and (out / "summary.json").is_file()
+
+
+def test_csv_reference_shorter_than_duration_exits_2(tmp_path, capsys):
+    """A --duration beyond the end of the reference file is refused (no silent hold of the
+    last pose, whose zero velocity would jump the reference)."""
+    t = np.linspace(0, 0.5, 11)
+    csv = tmp_path / "ref.csv"
+    np.savetxt(csv, np.column_stack([t, 0.01 * t, 0 * t, 0 * t, 0 * t, 0 * t, 0 * t]), delimiter=",",
+               header="t,x,y,z,roll,pitch,yaw", comments="")
+    assert main(["simulate", "--scenario", "paper-nominal", "--reference", str(csv), "--duration", "1"]) == 2
+    assert "longer than the reference" in capsys.readouterr().err

@@ -172,5 +172,13 @@ def test_controller_failure_stops_the_run_and_keeps_data(hexapod):
             return self.inner.step(m, r)
 
     r = Simulation(hexapod, FailsAt50(), Circle()).run(0.2)
-    assert r.diverged and r.steps == 50
+    assert r.diverged and r.steps == 51  # 50 good samples + the state at which it stopped
     assert "t = 0.0500 s" in r.message and "singular" in r.message
+
+
+def test_diverged_summary_includes_the_stopping_error(hexapod):
+    """The logged final row is the state that tripped the divergence check, so the summary's
+    max error is at least the divergence limit the message quotes."""
+    r = get_scenario("paper-setpoint").replace(mass_scale=5.0).simulation(hexapod).run(1.0)
+    assert r.diverged and "limit" in r.message
+    assert r.summary()["max_abs_leg_error_m"] > 0.1

@@ -47,7 +47,8 @@ def add_parser(sub) -> None:
     p.add_argument("--nominal", default="setpoint-platform", help="G_n for the maps and headline margin: "
                    "setpoint-full, setpoint-platform, neutral-full, neutral-platform (default setpoint-platform)")
     p.add_argument("--mass-scale", type=float, default=1.0, metavar="K", help="nominal / true platform mass (default 1)")
-    p.add_argument("--scheme", default="true", help="margin shown in the maps: true (ideal acceleration) or sync (default true)")
+    p.add_argument("--scheme", default="sync", help="margin shown in the maps: sync (second-difference L_ddot with "
+                   "synchronised F_0, what `hexkit simulate` scenarios use; default) or true (ideal acceleration)")
     p.add_argument("--robot", metavar="NAME", help="analyse a serial robot from example-robot-data instead (e.g. ur5, panda)")
     p.add_argument("--verify-margin", action="store_true", help="simulate around the predicted k boundaries (slow)")
     p.add_argument("--verify-scheme", default="both", help="true, sync or both (default both)")
@@ -278,6 +279,8 @@ def _print_hexapod(result: dict, nominal: str, k: float) -> None:
     print("sync = second-difference acceleration, F_0 = (F_k-1 + F_k-2)/2. rho < 1 converges; 'inner' is the force "
           "recursion alone (Eq. 23),")
     print("'loop' the frozen-pose loop with the outer PD loop. k ranges are the stable platform-mass scales over all poses.")
+    print("The simulate/paper scenarios use the sync scheme; paper-setpoint's G_n is setpoint-platform, so its "
+          "`--mass-scale` is predicted stable within 'k sync loop'.")
     head = (f"{'G_n':<19}{'rho_true@0':>11}{'rho_sync@0':>11}{'rho_true max':>13}{'rho_sync max':>13}"
             f"{'k true inner':>17}{'k true loop':>17}{'k sync inner':>17}{'k sync loop':>17}")
     print(head)
@@ -418,9 +421,13 @@ def run(args) -> int:
         raise ParameterError("--mass-scale", f"must be finite and > 0, got {args.mass_scale!r}")
     if args.random is not None and args.random < 1:
         raise ParameterError("--random", f"number of poses must be >= 1, got {args.random}")
+    from ._io import check_output
+
+    for path, option in ((args.json, "--json"), (args.csv, "--csv"), (args.plot, "--plot")):
+        check_output(path, option)
     if args.robot:
-        if args.grid or args.verify_margin:
-            raise ParameterError("--robot", "takes --random N only (no --grid, no --verify-margin)")
+        if args.grid or args.range or args.verify_margin:
+            raise ParameterError("--robot", "takes --random N only (no --grid, --range or --verify-margin)")
         return _run_robot(args)
     return _run_hexapod(args)
 

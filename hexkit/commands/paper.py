@@ -18,7 +18,7 @@ def add_parser(sub) -> None:
     p.add_argument("--json", metavar="FILE", help="also write the summaries to FILE")
     p.add_argument("--duration", type=float, default=10.0, help="run length per scenario [s] (default 10)")
     p.add_argument("--scenarios", nargs="+", metavar="NAME", help="subset of scenarios (default: all)")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars (off anyway when stderr is not a terminal)")
     p.set_defaults(run=run)
 
 
@@ -27,10 +27,12 @@ def run(args) -> int:
     from ..errors import ParameterError
     from ..plots import plot_comparison, plot_tracking
     from ..scenarios import PAPER_SCENARIOS, get_scenario
-    from .simulate import print_table, run_scenario, write_json
+    from ._io import check_output, write_json
+    from .simulate import print_table, run_scenario
 
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise ParameterError("--duration", f"must be a finite number > 0, got {args.duration}")
+    check_output(args.json, "--json")
     names = args.scenarios or list(PAPER_SCENARIOS)
     scenarios = [get_scenario(n) for n in names]  # validate all names before running anything
     outdir = Path(args.outdir)
@@ -41,7 +43,7 @@ def run(args) -> int:
     if not args.no_progress:
         from tqdm import tqdm
 
-        iterator = tqdm(scenarios, desc="paper scenarios", unit="scenario")
+        iterator = tqdm(scenarios, desc="paper scenarios", unit="scenario", disable=None)
     for sc in iterator:
         r = run_scenario(sc, hexapod, args.duration, progress=not args.no_progress)
         results.append(r)

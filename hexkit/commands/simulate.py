@@ -7,10 +7,10 @@ Exit 0 on a completed run, 1 when the run diverged (the data logged so far is st
 
 from __future__ import annotations
 
-import json
 import math
 import sys
-from pathlib import Path
+
+from ._io import check_output, write_json
 
 
 def add_parser(sub) -> None:
@@ -22,20 +22,18 @@ def add_parser(sub) -> None:
     p.add_argument("--bandwidth-hz", type=float, help="outer-loop bandwidth of INDI/NDI [Hz] (default 8)")
     p.add_argument("--damping", type=float, help="outer-loop damping ratio (default 0.9)")
     p.add_argument("--reference", metavar="FILE.csv",
-                   help="pose time series t,x,y,z,roll,pitch,yaw [s, m, rad] relative to neutral")
-    p.add_argument("--srs-frame", action="store_true", help="--reference is in the SRS z-down frame")
+                   help="pose time series with header t,x,y,z,roll,pitch,yaw [s, m, rad], the platform pose "
+                        "relative to neutral (z-up: x towards upper joint pair 0, y left, z up), from t <= 0, at least "
+                        "4 rows; interpolated by a C2 cubic spline (give dense samples, e.g. >= 50 Hz, or it "
+                        "overshoots between them); the run covers the file's span unless --duration is shorter")
+    p.add_argument("--srs-frame", action="store_true",
+                   help="--reference is in the SRS z-down frame (x forward, y right, z down): y, z, pitch and yaw "
+                        "change sign")
     p.add_argument("--json", metavar="FILE", help="write the JSON summary")
     p.add_argument("--out", metavar="FILE.npz", help="write the time histories")
     p.add_argument("--plot", metavar="FILE.png", help="write the tracking figure")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (it is off anyway when stderr is not a terminal)")
     p.set_defaults(run=run)
-
-
-def write_json(path: str | Path, obj) -> None:
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=2) + "\n")
-    tmp.replace(path)
 
 
 def run_scenario(scenario, hexapod, duration: float, progress: bool):
@@ -62,6 +60,8 @@ def run(args) -> int:
     from ..scenarios import get_scenario
     from ..trajectories import PoseSeries
 
+    for path, option in ((args.json, "--json"), (args.out, "--out"), (args.plot, "--plot")):
+        check_output(path, option)
     scenario = get_scenario(args.scenario)
     changes = {}
     for opt, key in ((args.duration, "duration"), (args.rate, "rate_hz"), (args.mass_scale, "mass_scale")):
@@ -72,6 +72,9 @@ def run(args) -> int:
     if args.bandwidth_hz is not None or args.damping is not None:
         from ..controllers import LoopGains
 
+        if scenario.controller == "pid":
+            raise ParameterError("--bandwidth-hz", f"sets the INDI/NDI outer loop; {scenario.name} is a PID scenario")
+
         g = scenario.gains
         changes["gains"] = LoopGains(args.bandwidth_hz if args.bandwidth_hz is not None else g.bandwidth_hz,
                                      args.damping if args.damping is not None else g.damping)
@@ -79,9 +82,19 @@ def run(args) -> int:
         raise ParameterError("--srs-frame", "only applies together with --reference")
     if args.reference:
         series = PoseSeries.from_csv(args.reference, srs_frame=args.srs_frame)
+        if series.t0 > 0:
+            raise ParameterError("--reference", f"{args.reference} starts at t = {series.t0:g} s; it must cover t = 0")
+        if series.t1 <= 0:
+            raise ParameterError("--reference", f"{args.reference} ends at t = {series.t1:g} s; nothing to run")
+        if changes.get("duration", series.t1) > series.t1 * (1 + 1e-12):
+            raise ParameterError("--duration", f"{changes['duration']:g} s is longer than the reference "
+                                 f"{args.reference}, which ends at t = {series.t1:g} s")
         changes["trajectory"] = series
-        changes.setdefault("duration", series.t1 - 0.0 if series.t1 > 0 else 1.0)
+        changes.setdefault("duration", series.t1)
     scenario = scenario.replace(**changes)
+    if scenario.duration * scenario.rate_hz < 1:
+        raise ParameterError("--duration", f"{scenario.duration:g} s is shorter than one control period "
+                             f"({1 / scenario.rate_hz:g} s)")
     hexapod = load()
     result = run_scenario(scenario, hexapod, scenario.duration, progress=not args.no_progress)
     summary = result.summary()

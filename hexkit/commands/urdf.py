@@ -15,7 +15,9 @@ def run(args) -> int:
     from ..urdf import generate_urdf, write_urdf
 
     if args.out:
-        path = write_urdf(args.out)
+        from ._io import check_output
+
+        path = write_urdf(check_output(args.out, "--out"))
         print(f"wrote {path}", file=sys.stderr)
     else:
         sys.stdout.write(generate_urdf())
