@@ -5,7 +5,7 @@ dynamics, the control-effectiveness matrix G = H^T M^-1 H, INDI control and its 
 workspace conditioning analysis and a viser viewer.
 """
 
-from importlib.metadata import PackageNotFoundError, version as _version
+from importlib.metadata import PackageNotFoundError as _PackageNotFoundError, version as _version
 
 from .analysis import (
     ConditioningMap,
@@ -53,12 +53,12 @@ from .serial import load_serial_robot
 from .simulation import SimResult, Simulation
 from .studies import rate_study
 from .sweeps import run_sweep
-from .trajectories import Circle, FilteredStep, PoseSeries, Sine
+from .trajectories import Circle, FilteredStep, PoseSeries, Sine, Trajectory
 from .urdf import generate_urdf
 
 try:
     __version__ = _version("hexkit")
-except PackageNotFoundError:  # running from a source tree that is not installed
+except _PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+source"
 
 __all__ = [
@@ -93,6 +93,7 @@ __all__ = [
     "Sine",
     "SingularPoseError",
     "StrokeError",
+    "Trajectory",
     "Twist",
     "UnknownOptionError",
     "WorkspaceError",

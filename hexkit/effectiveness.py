@@ -83,14 +83,24 @@ def _reduce(H: np.ndarray, M: np.ndarray) -> np.ndarray:
     return 0.5 * (G + G.T)
 
 
-def effectiveness_closed_form(hexapod: HexapodModel, mp: MassProperties, pose: Pose) -> np.ndarray:
-    """G = H^T M^-1 H with the closed-form Cartesian mass of platform and legs (Eq. 6)."""
+def effectiveness_closed_form(hexapod: HexapodModel, mp: MassProperties | None, pose: Pose) -> np.ndarray:
+    """G = H^T M^-1 H with the closed-form Cartesian mass of platform and legs (Eq. 6).
+
+    Args:
+        mp: inertial parameters; None reads them from the model (``MassProperties.from_model``).
+    """
+    mp = mp or MassProperties.from_model(hexapod)
     M, _, H = closed_form_terms(hexapod, mp, pose, Twist.zero())
     return _reduce(H, M)
 
 
-def effectiveness_platform_only(hexapod: HexapodModel, mp: MassProperties, pose: Pose,
+def effectiveness_platform_only(hexapod: HexapodModel, mp: MassProperties | None, pose: Pose,
                                 legs=None) -> np.ndarray:
-    """G_s = H^T M_p^-1 H with the platform alone (simplified M_s of Eq. 24)."""
+    """G_s = H^T M_p^-1 H with the platform alone (simplified M_s of Eq. 24).
+
+    Args:
+        mp: inertial parameters; None reads them from the model (``MassProperties.from_model``).
+    """
+    mp = mp or MassProperties.from_model(hexapod)
     legs = legs or inverse_kinematics(hexapod, pose, check_stroke=False)
     return _reduce(leg_jacobian(legs), platform_mass_matrix(mp, pose))

@@ -27,12 +27,12 @@ def plot_tracking(result, path: str | Path, title: str | None = None) -> Path:
     t = result.t
     colors = plt.cm.tab10(np.arange(6))
     for i in range(6):
-        axes[0].plot(t, result.L[:, i], color=colors[i], lw=1.2, label=f"leg {i + 1}")
+        axes[0].plot(t, result.L[:, i], color=colors[i], lw=1.2, label=f"leg {i}")
         axes[0].plot(t, result.L_ref[:, i], color=colors[i], lw=0.8, ls="--")
         axes[1].plot(t, 1e3 * result.error[:, i], color=colors[i], lw=0.9)
         axes[2].plot(t, 1e-3 * result.F[:, i], color=colors[i], lw=0.9)
     axes[0].set_ylabel("leg length L [m]\n(solid: actual, dashed: reference)")
-    axes[0].legend(ncol=6, fontsize=8, loc="upper center")
+    axes[0].legend(ncol=6, fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False)
     axes[1].set_ylabel("tracking error L_ref - L [mm]")
     if result.steps and np.abs(result.error).max() > 0.5e-3:  # show the paper's 2 mm bound when in range
         axes[1].axhline(2.0, color="k", lw=0.6, ls=":")
@@ -41,7 +41,7 @@ def plot_tracking(result, path: str | Path, title: str | None = None) -> Path:
     axes[2].set_xlabel("time t [s]")
     s = result.summary()
     head = title or f"{result.scenario}: {result.meta.get('controller', '')}"
-    fig.suptitle(f"{head}\nmax |error| {1e3 * s['max_abs_leg_error_m']:.3f} mm, rms {1e3 * s['rms_leg_error_m']:.3f} mm"
+    fig.suptitle(f"{head}\nmax |error| {1e3 * s['max_abs_leg_error_m']:.3g} mm, rms {1e3 * s['rms_leg_error_m']:.3g} mm"
                  + ("  (DIVERGED)" if result.diverged else ""), fontsize=10)
     for ax in axes:
         ax.grid(alpha=0.3)

@@ -158,8 +158,9 @@ class SimResult:
                 arrays = {k: z[k] for k in _ARRAYS}
                 F_cmd = z["F_cmd"] if "F_cmd" in z.files else None
                 meta = json.loads(str(z["meta"]))
-        except (KeyError, ValueError, OSError) as exc:
-            raise HexkitError(f"{path}: not a hexkit result file ({exc})") from None
+        except (KeyError, ValueError, OSError, EOFError) as exc:
+            detail = "it holds no arrays of a hexkit run" if "pickle" in str(exc) else str(exc)
+            raise HexkitError(f"{path}: not a hexkit result file (.npz written by hexkit simulate/paper): {detail}") from None
         return cls(scenario=meta.get("scenario", "?"), dt=float(meta.get("dt_s", 0.0)), **arrays,
                    diverged=bool(meta.get("diverged", False)), message=meta.get("message", ""),
                    wall_time=float(meta.get("wall_time_s", 0.0)), meta=meta, F_cmd=F_cmd)

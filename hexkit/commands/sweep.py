@@ -46,15 +46,14 @@ def run(args) -> int:
 
     from ..errors import HexkitError, ParameterError
     from ..sweeps import dask_executor, format_table, plan_sweep, plot_sweep, run_sweep
-    from .simulate import write_json
+    from ._io import check_output, write_json
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise ParameterError("--duration", f"must be a finite number > 0, got {args.duration}")
     if args.workers is not None and args.scheduler:
         raise ParameterError("--workers", "does not apply with --scheduler (the cluster has its workers)")
     for opt, value in (("--plot", args.plot), ("--json", args.json)):
-        if value and not Path(value).parent.is_dir():
-            raise ParameterError(opt, f"directory of {value!r} does not exist")
+        check_output(value, opt)
     # Validate everything before connecting to a cluster or starting processes.
     plan_sweep(args.scenario, args.axis, args.values, args.duration, args.seed)
     out = Path(args.out)
@@ -64,8 +63,14 @@ def run(args) -> int:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise HexkitError(f"cannot create the result directory {out}: {exc.strerror or exc}") from None
-        result = run_sweep(args.scenario, args.axis, args.values, args.duration, out=out, seed=args.seed,
-                           executor=executor, workers=args.workers, progress=not args.no_progress)
+        try:
+            result = run_sweep(args.scenario, args.axis, args.values, args.duration, out=out, seed=args.seed,
+                               executor=executor, workers=args.workers, progress=not args.no_progress)
+        except KeyboardInterrupt:
+            stored = len(list((out / "cases").glob("*.json"))) if (out / "cases").is_dir() else 0
+            print(f"hexkit sweep: interrupted; {stored} finished case file(s) kept in {out / 'cases'}; "
+                  "run the same command again to compute only the missing cases", file=sys.stderr)
+            return 130
     print(format_table(result))
     where = (f"Dask scheduler {args.scheduler}" if args.scheduler else
              "in this process" if args.workers == 0 else "local processes")
