@@ -1,6 +1,7 @@
 """``hexkit paper [--outdir DIR] [--json FILE] [--duration S]``: reproduce the paper.
 
-Runs every paper scenario (Figs. 4-7) and the NDI / PID baselines on the paper's circle, prints
+Runs every paper scenario (Figs. 4-7), the NDI / PID baselines and, beyond the paper,
+``realistic-sync`` (sensor noise, actuator lag) on the paper's circle, prints
 a summary table, and writes one tracking figure per scenario plus a comparison figure and
 ``summary.json`` into DIR.
 """
@@ -33,7 +34,8 @@ def run(args) -> int:
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise ParameterError("--duration", f"must be a finite number > 0, got {args.duration}")
     check_output(args.json, "--json")
-    names = args.scenarios or list(PAPER_SCENARIOS)
+    # Beyond the paper, one row: the same loop with realistic sensors and actuators.
+    names = args.scenarios or list(PAPER_SCENARIOS) + ["realistic-sync"]
     scenarios = [get_scenario(n) for n in names]  # validate all names before running anything
     outdir = Path(args.outdir)
     outdir.mkdir(parents=True, exist_ok=True)
@@ -72,3 +74,8 @@ def _print_findings(summaries: list[dict]) -> None:
     if "ndi-mass50" in by and "paper-mass50" in by:
         ratio = by["ndi-mass50"]["max_abs_leg_error_m"] / max(by["paper-mass50"]["max_abs_leg_error_m"], 1e-15)
         print(f"  NDI / INDI max error with +50 % model mass: {ratio:.1f}x")
+    print("  (ideal force actuators and length sensors: INDI's error here is its one-sample delay, ~dt)")
+    if "realistic-sync" in by:
+        e = 1e3 * by["realistic-sync"]["max_abs_leg_error_m"]
+        print(f"Beyond the paper: 1 um sensor noise + quantisation, 30 Hz actuators, synchronised filtering "
+              f"(realistic-sync): max error {e:.4f} mm")
