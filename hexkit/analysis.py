@@ -49,6 +49,7 @@ __all__ = [
     "grid_offsets",
     "random_offsets",
     "reach_limits",
+    "reachable_mass_batch",
     "rotations_from_offsets",
     "sample_workspace",
 ]
@@ -339,9 +340,9 @@ def _spd_singular_values(G: np.ndarray) -> np.ndarray:
     return np.linalg.eigvalsh(G)[:, ::-1]  # symmetric positive definite: singular values = eigenvalues
 
 
-def conditioning_map(hexapod: HexapodModel, workspace: Workspace, mp: MassProperties | None = None
-                     ) -> ConditioningMap:
-    """cond(G) and the singular values of G and of the platform-only G_s at every pose.
+def reachable_mass_batch(hexapod: HexapodModel, workspace: Workspace, mp: MassProperties | None = None):
+    """(reachable mask, batched kinematics, platform and leg Cartesian masses) of the reachable
+    poses of ``workspace``, the common start of every workspace map.
 
     Raises:
         WorkspaceError: no pose of the set is reachable.
@@ -352,6 +353,17 @@ def conditioning_map(hexapod: HexapodModel, workspace: Workspace, mp: MassProper
     mp = mp or MassProperties.from_model(hexapod)
     kin = batch_kinematics(hexapod, workspace.offsets[ok])
     Mp, Ml = cartesian_mass_batch(kin, mp)
+    return ok, kin, mp, Mp, Ml
+
+
+def conditioning_map(hexapod: HexapodModel, workspace: Workspace, mp: MassProperties | None = None
+                     ) -> ConditioningMap:
+    """cond(G) and the singular values of G and of the platform-only G_s at every pose.
+
+    Raises:
+        WorkspaceError: no pose of the set is reachable.
+    """
+    ok, kin, mp, Mp, Ml = reachable_mass_batch(hexapod, workspace, mp)
     n = len(ok)
     out = []
     for M in (Mp + Ml, Mp):

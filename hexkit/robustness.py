@@ -57,10 +57,10 @@ import numpy as np
 from .analysis import (
     BatchKinematics,
     Workspace,
-    WorkspaceError,
     batch_kinematics,
     cartesian_mass_batch,
     effectiveness_batch,
+    reachable_mass_batch,
 )
 from .controllers.base import LoopGains
 from .errors import ParameterError, SingularPoseError, UnknownOptionError
@@ -297,12 +297,7 @@ def margin_map(hexapod: HexapodModel, workspace: Workspace, nominal: Nominal = N
     Raises:
         WorkspaceError: no pose of the set is reachable. SingularPoseError: G is singular.
     """
-    ok = workspace.reachable
-    if not ok.any():
-        raise WorkspaceError(len(ok))
-    mp = mp or MassProperties.from_model(hexapod)
-    kin = batch_kinematics(hexapod, workspace.offsets[ok])
-    Mp, Ml = cartesian_mass_batch(kin, mp)
+    ok, kin, mp, Mp, Ml = reachable_mass_batch(hexapod, workspace, mp)
     G = effectiveness_batch(kin, Mp + Ml)
     try:
         C = np.linalg.cholesky(G)
