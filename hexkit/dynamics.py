@@ -21,9 +21,9 @@ from typing import Callable, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ._fastmath import cross3
+from ._kernels import joint_forces, platform_rates, tree_state
 from .errors import HexkitError
-from .kinematics import Pose, Twist, configuration
+from .kinematics import Pose, Twist, configuration, inverse_kinematics, platform_state
 from .model import HexapodModel
 from .params import FrictionParams
 
@@ -54,28 +54,14 @@ class PlantAcceleration(NamedTuple):
 
 
 def state_from_pose(pose: Pose, twist: Twist | None = None) -> np.ndarray:
-    """Plant state vector (13,) from a pose and twist."""
-    twist = twist or Twist.zero()
-    quat = pin.Quaternion(pose.rotation).coeffs()
-    return np.concatenate([pose.position, quat, twist.velocity, twist.omega])
+    """Plant state vector (13,) from a pose and twist (:func:`hexkit.kinematics.platform_state`)."""
+    return platform_state(pose, twist)
 
 
 def state_to_pose_twist(x: np.ndarray) -> tuple[Pose, Twist]:
     """Inverse of :func:`state_from_pose` (the quaternion need not be normalised)."""
     R = pin.Quaternion(x[3:7]).normalized().matrix()  # the 4-vector is xyzw
     return Pose(x[0:3], R), Twist(x[7:10], x[10:13])
-
-
-def _quat_derivative(quat_xyzw: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    # d/dt q = 0.5 [omega; 0] (x) q, omega in the base frame (Hamilton product, xyzw storage).
-    x, y, z, w = quat_xyzw
-    ox, oy, oz = omega
-    return 0.5 * np.array([
-        ox * w + oy * z - oz * y,
-        oy * w + oz * x - ox * z,
-        oz * w + ox * y - oy * x,
-        -ox * x - oy * y - oz * z,
-    ])
 
 
 class ConstrainedDynamics:
@@ -91,42 +77,50 @@ class ConstrainedDynamics:
         self.hexapod = hexapod
         self.friction = friction
         self.workspace = hexapod.create_data()
+        self._layout = hexapod.kernel_layout
+        self._q = np.empty(hexapod.nq)
+        self._v = np.zeros(hexapod.nv)
         self._tau = np.zeros(hexapod.nv)
+        f = friction
+        self._friction = (np.empty(0) if f is None else np.array(
+            [f.prismatic_viscous, f.prismatic_coulomb, f.gimbal_viscous, f.gimbal_coulomb, f.smoothing_velocity]))
         nc = 3 * len(hexapod.constraint_models)
         self._unit = np.zeros((nc + hexapod.nv, 6))
         self._unit[nc + hexapod.act_idx_v, np.arange(6)] = 1.0
         self._nc = nc
-        self._gimbal_idx_v = np.concatenate([hexapod.u1_idx_v, hexapod.u2_idx_v])
 
     def friction_torques(self, v: np.ndarray) -> np.ndarray:
         """Generalised friction forces at tree velocity ``v``, shape (nv,), [N or N m]."""
         tau = np.zeros(self.hexapod.nv)
-        f = self.friction
-        if f is None:
-            return tau
-        ia, ig = self.hexapod.act_idx_v, self._gimbal_idx_v
-        tau[ia] = -(f.prismatic_viscous * v[ia] + f.prismatic_coulomb * np.tanh(v[ia] / f.smoothing_velocity))
-        tau[ig] = -(f.gimbal_viscous * v[ig] + f.gimbal_coulomb * np.tanh(v[ig] / f.smoothing_velocity))
+        joint_forces(np.ascontiguousarray(v, dtype=float), np.zeros(6), self._layout.act_v, self._layout.gimbal_v,
+                     self._friction, tau)
         return tau
+
+    def leg_state(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """True leg lengths L (6,) [m] and rates L_dot (6,) [m/s] at plant state ``x`` (13,)."""
+        q, v = np.empty(self.hexapod.nq), np.empty(self.hexapod.nv)
+        tree_state(x, *self._layout.tree_state_args, q, v)
+        return q[self.hexapod.act_idx_q], v[self.hexapod.act_idx_v]
+
+    def _evaluate(self, x: np.ndarray, forces) -> np.ndarray:
+        """Pinocchio's constrained joint accelerations at plant state ``x`` (13,); leaves the
+        closed (q, v) in ``self._q``, ``self._v``."""
+        h, lay, ws = self.hexapod, self._layout, self.workspace
+        tree_state(x, *lay.tree_state_args, self._q, self._v)
+        joint_forces(self._v, np.asarray(forces, dtype=float), lay.act_v, lay.gimbal_v, self._friction, self._tau)
+        return pin.constraintDynamics(h.model, ws.data, self._q, self._v, self._tau, h.constraint_models,
+                                      ws.constraint_datas, ws.prox)
 
     def accelerations(self, pose: Pose, twist: Twist, forces: np.ndarray,
                       check_stroke: bool = False) -> PlantAcceleration:
         """Accelerations for actuator ``forces`` (6,) [N] (positive extends the leg)."""
-        h = self.hexapod
-        q, v = configuration(h, pose, twist, check_stroke=check_stroke)
-        tau = self._tau
-        if self.friction is None:
-            tau[:] = 0.0
-        else:
-            tau[:] = self.friction_torques(v)
-        tau[h.act_idx_v] += forces
-        ws = self.workspace
-        a = pin.constraintDynamics(h.model, ws.data, q, v, tau, h.constraint_models, ws.constraint_datas, ws.prox)
-        j = h.ff_idx_v
-        R = pose.rotation
-        lin = R @ (a[j:j + 3] + cross3(v[j + 3:j + 6], v[j:j + 3]))
-        ang = R @ a[j + 3:j + 6]
-        return PlantAcceleration(lin, ang, a[h.act_idx_v].copy(), q, v)
+        if check_stroke:
+            inverse_kinematics(self.hexapod, pose, check_stroke=True)
+        x = platform_state(pose, twist)
+        a = self._evaluate(x, forces)
+        out = np.empty(13)
+        platform_rates(x, a, self._layout.ff_v, out)
+        return PlantAcceleration(out[7:10], out[10:13], a[self.hexapod.act_idx_v], self._q.copy(), self._v.copy())
 
     def closure_residual(self) -> float:
         """Largest closure gap [m] of the configuration used by the last :meth:`accelerations`."""
@@ -142,13 +136,9 @@ class ConstrainedDynamics:
 
     def derivative(self, x: np.ndarray, forces: np.ndarray) -> np.ndarray:
         """Time derivative of the plant state vector (13,)."""
-        pose, twist = state_to_pose_twist(x)
-        acc = self.accelerations(pose, twist, forces)
+        a = self._evaluate(x, forces)
         out = np.empty(13)
-        out[0:3] = twist.velocity
-        out[3:7] = _quat_derivative(x[3:7], twist.omega)
-        out[7:10] = acc.linear
-        out[10:13] = acc.angular
+        platform_rates(x, a, self._layout.ff_v, out)
         return out
 
     def step(self, x: np.ndarray, forces: np.ndarray | Callable[[float, np.ndarray], np.ndarray],
@@ -169,7 +159,7 @@ class ConstrainedDynamics:
         k4 = self.derivative(x4, f(t + dt, x4))
         out = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         out[3:7] /= np.linalg.norm(out[3:7])
-        if not np.all(np.isfinite(out)):
+        if not np.isfinite(out.sum()):
             raise HexkitError(f"plant state became non-finite at t = {t + dt:.4f} s")
         return out
 

@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from ._fastmath import cross_rows, skew
+from ._kernels import tree_state
 from .errors import ConvergenceError, SingularPoseError, StrokeError
 from .model import HexapodModel
 
@@ -30,6 +31,7 @@ __all__ = [
     "inverse_kinematics",
     "leg_jacobian",
     "leg_velocity_product",
+    "platform_state",
     "pose_from_configuration",
     "pose_from_offset",
     "rotation_to_euler",
@@ -149,51 +151,36 @@ def leg_velocity_product(legs: LegKinematics, twist: Twist) -> np.ndarray:
     return np.einsum("ij,ij->i", legs.units, centripetal) + legs.lengths * np.einsum("ij,ij->i", sd, sd)
 
 
+def platform_state(pose: Pose, twist: Twist | None = None) -> np.ndarray:
+    """Plant state vector (13,): ``[position (3), quaternion xyzw (4), velocity (3), omega (3)]``,
+    base frame, velocity of the platform origin [m, -, m/s, rad/s]."""
+    x = np.zeros(13)
+    x[0:3] = pose.position
+    x[3:7] = pin.Quaternion(np.asarray(pose.rotation, dtype=float)).coeffs()
+    if twist is not None:
+        x[7:10] = twist.velocity
+        x[10:13] = twist.omega
+    return x
+
+
 def configuration(hexapod: HexapodModel, pose: Pose, twist: Twist | None = None,
-                  check_stroke: bool = True, legs: LegKinematics | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Closed tree configuration (q, v) of Pinocchio's model for a platform pose and twist.
-
-    This runs at every plant evaluation (four times per 1 kHz step), so it avoids allocation-
-    heavy numpy calls.
-
-    Args:
-        legs: The IK of ``pose`` if already computed.
+                  check_stroke: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Closed tree configuration (q, v) of Pinocchio's model for a platform pose and twist: the
+    analytic IK (Eq. 2) plus the universal-joint angles and rates, compiled
+    (:func:`hexkit._kernels.tree_state`; the plant runs it four times per 1 kHz step).
 
     Returns:
         q: shape (nq,); v: shape (nv,) (zeros if ``twist`` is None). The free-flyer velocity is in
         the platform (LOCAL) frame, as Pinocchio defines it.
+
+    Raises:
+        StrokeError: a leg leaves its stroke (when ``check_stroke``).
     """
-    legs = legs or inverse_kinematics(hexapod, pose, check_stroke)
+    if check_stroke:
+        inverse_kinematics(hexapod, pose, check_stroke=True)
     q = np.empty(hexapod.nq)
     v = np.zeros(hexapod.nv)
-    T = hexapod.T_world_ffjoint
-    i = hexapod.ff_idx_q
-    if hexapod.ffjoint_is_translation:
-        q[i:i + 3] = pose.position - T.translation
-        q[i + 3:i + 7] = pin.Quaternion(pose.rotation).coeffs()  # xyzw
-    else:
-        q[i:i + 3] = T.rotation.T @ (pose.position - T.translation)
-        q[i + 3:i + 7] = pin.Quaternion(T.rotation.T @ pose.rotation).coeffs()
-    q[hexapod.u1_idx_q] = legs.gimbal_angles[:, 0]
-    q[hexapod.u2_idx_q] = legs.gimbal_angles[:, 1]
-    q[hexapod.act_idx_q] = legs.lengths
-    if twist is not None:
-        j = hexapod.ff_idx_v
-        RT = pose.rotation.T
-        v[j:j + 3] = RT @ twist.velocity
-        v[j + 3:j + 6] = RT @ twist.omega
-        s, L = legs.units, legs.lengths
-        qd = twist.velocity + legs.arms @ skew(twist.omega).T
-        Ld = (s * qd).sum(axis=1)
-        sd = (qd - Ld[:, None] * s) / L[:, None]
-        sl = _to_leg_frames(hexapod, s)
-        sdl = _to_leg_frames(hexapod, sd)
-        s0, s1, s2 = sl.T
-        d0, d1, d2 = sdl.T
-        # d/dt of u1 = atan2(-s1, s2) and u2 = asin(s0), s in the gimbal frame.
-        v[hexapod.u1_idx_v] = (s1 * d2 - d1 * s2) / (s1 * s1 + s2 * s2)
-        v[hexapod.u2_idx_v] = d0 / np.sqrt(1.0 - s0 * s0)
-        v[hexapod.act_idx_v] = Ld
+    tree_state(platform_state(pose, twist), *hexapod.kernel_layout.tree_state_args, q, v)
     return q, v
 
 

@@ -18,6 +18,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -137,6 +138,21 @@ class HexapodModel:
     def nv(self) -> int:
         return self.model.nv
 
+    @functools.cached_property
+    def kernel_layout(self) -> "KernelLayout":
+        """Contiguous geometry and index arrays for the compiled kernels of :mod:`hexkit._kernels`."""
+        g = self.geometry
+        i64 = lambda a: np.ascontiguousarray(a, dtype=np.int64)  # noqa: E731
+        f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
+        return KernelLayout(
+            f64(g.upper_joints), f64(g.lower_joints), f64(g.leg_frames),
+            f64(self.T_world_ffjoint.rotation), f64(self.T_world_ffjoint.translation),
+            int(self.ff_idx_q), int(self.ff_idx_v),
+            i64(self.u1_idx_q), i64(self.u2_idx_q), i64(self.act_idx_q),
+            i64(self.u1_idx_v), i64(self.u2_idx_v), i64(self.act_idx_v),
+            i64(np.concatenate([self.u1_idx_v, self.u2_idx_v])),
+        )
+
     def with_platform_scale(self, scale: float) -> "HexapodModel":
         """A copy whose platform mass and inertia tensor are multiplied by ``scale`` (a uniform
         density change: the model a controller with a mass mismatch believes in)."""
@@ -176,6 +192,29 @@ class HexapodModel:
             cm.calc(self.model, data.data, cd)  # else the Jacobian below is stale
         return pin.getConstraintsJacobian(self.model, data.data, self.constraint_models,
                                           data.constraint_datas)
+
+
+class KernelLayout(NamedTuple):
+    """Arguments of :func:`hexkit._kernels.tree_state` (in its order) plus the gimbal indices."""
+
+    upper: np.ndarray
+    lower: np.ndarray
+    leg_frames: np.ndarray
+    ff_rot: np.ndarray
+    ff_trans: np.ndarray
+    ff_q: int
+    ff_v: int
+    u1_q: np.ndarray
+    u2_q: np.ndarray
+    act_q: np.ndarray
+    u1_v: np.ndarray
+    u2_v: np.ndarray
+    act_v: np.ndarray
+    gimbal_v: np.ndarray
+
+    @property
+    def tree_state_args(self) -> tuple:
+        return self[:13]
 
 
 class ModelData:

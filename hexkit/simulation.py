@@ -255,9 +255,7 @@ class Simulation:
             L_d, Ld_d, Ldd_d, ref_pose = leg_reference(h, self.trajectory, t)
             reference = ReferenceSample(t, L_d, Ld_d, Ldd_d, ref_pose)
         pose, twist = state_to_pose_twist(self.x)
-        legs = inverse_kinematics(h, pose, check_stroke=False)
-        L = legs.lengths
-        Ld = leg_jacobian(legs).T @ twist.vector()
+        L, Ld = self.plant.leg_state(self.x)
         Ldd = platform = None
         if self.sensor_params.acceleration == "true" or self.sensor_params.imu is not None:
             acc = self.plant.accelerations(pose, twist, self.F)
@@ -266,11 +264,11 @@ class Simulation:
         err = np.abs(reference.L - L)
         g = h.geometry
         out = (L < g.min_length) | (L > g.max_length)
-        if not np.all(np.isfinite(L)) or out.any() or err.max() > self.divergence_limit:
+        if not np.isfinite(L.sum()) or out.any() or err.max() > self.divergence_limit:
             if out.any():
                 i = int(np.flatnonzero(out)[0])
                 why = f"leg {i} length {L[i]:.4f} m left the stroke"
-            elif not np.all(np.isfinite(L)):
+            elif not np.isfinite(L.sum()):
                 why = "non-finite state"
             else:
                 why = f"leg error {err.max() * 1e3:.1f} mm above the {self.divergence_limit * 1e3:.0f} mm limit"
@@ -280,7 +278,7 @@ class Simulation:
             F = np.asarray(self.controller.step(meas, reference), dtype=float)
         except HexkitError as exc:  # e.g. SingularPoseError, ConvergenceError of NDI's FK
             raise DivergenceError(f"stopped at t = {t:.4f} s: controller failed: {exc}", t) from None
-        if not np.all(np.isfinite(F)):
+        if not np.isfinite(F.sum()):
             raise DivergenceError(f"diverged at t = {t:.4f} s: controller returned non-finite forces", t)
         try:
             x_next, applied = self._advance(F, t)
@@ -334,7 +332,7 @@ class Simulation:
         legs = inverse_kinematics(self.hexapod, pose, check_stroke=False)
         if not np.all(np.isfinite(legs.lengths)):
             return 0
-        q, _ = configuration(self.hexapod, pose, legs=legs, check_stroke=False)
+        q, _ = configuration(self.hexapod, pose, check_stroke=False)
         log["L"][i], log["Ldot"][i] = legs.lengths, leg_jacobian(legs).T @ twist.vector()
         log["L_ref"][i], log["Ldot_ref"][i] = ref.L[i], ref.Ld[i]
         log["F"][i], log["F_cmd"][i] = self.F, self.F_cmd

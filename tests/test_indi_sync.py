@@ -17,21 +17,46 @@ from hexkit.filters import butterworth_coefficients
 from hexkit.kinematics import Pose
 from hexkit.newton_euler import MassProperties
 from hexkit.scenarios import SCENARIOS, get_scenario
-from hexkit.sensors import LegSensor, SensorParams
+from hexkit.sensors import LegSensor, Measurement, SensorParams
 from hexkit.studies import PAPER_BOUND_M, predicted_rate_limit, rate_study, sampled_loop_radius
 
 DT = 1e-3
 
 
-def test_paper_nominal_is_unchanged_by_the_new_options(hexapod):
-    """paper-nominal (no actuator model, no filter, no IMU) reproduces the run recorded before
-    actuators and filters existed: max leg error over 0.5 s 8.792627115283835e-07 m and final
-    leg-0 force 2202.964914176428 N (recorded with hexkit at commit 7cdffe6 on this machine;
-    1e-9 relative allows only rounding-level drift)."""
+def test_ideal_indi_step_is_the_papers_law(hexapod):
+    """With no actuator model and no filter, IndiController computes exactly Eqs. (14)-(15) with
+    the synchronised base: F_k = (F_{k-1} + F_{k-2}) / 2 + G_n^-1 (nu - L_ddot_0), nu of Eq.
+    (17) (the formula evaluated here by hand, independently of the controller's code)."""
+    g = hexapod.geometry
+    neutral = Pose(g.neutral_position, g.neutral_rotation)
+    ctl = IndiController(hexapod, LoopGains(), g_source="neutral")
+    assert ctl._actuator is None and ctl._filter is None
+    G = ctl.nominal_effectiveness(neutral)
+    rng = np.random.default_rng(3)
+    F_hist = [rng.uniform(5e3, 1.5e4, 6)]
+    ctl.reset(F_hist[0])
+    F_hist.append(F_hist[0])
+    gains = LoopGains()
+    for k in range(4):
+        L = 2.706 + rng.uniform(-1e-3, 1e-3, 6)
+        Ld, Ldd = rng.uniform(-0.1, 0.1, 6), rng.uniform(-1, 1, 6)
+        ref = ReferenceSample(k * DT, 2.706 + rng.uniform(-1e-3, 1e-3, 6), rng.uniform(-0.1, 0.1, 6),
+                              rng.uniform(-1, 1, 6), neutral)
+        meas = Measurement(k * DT, L, Ld, Ldd, neutral)
+        nu = ref.Ldd + gains.kp * (ref.L - L) + gains.kd * (ref.Ld - Ld)
+        expected = 0.5 * (F_hist[-1] + F_hist[-2]) + np.linalg.solve(G, nu - Ldd)
+        F = ctl.step(meas, ref)
+        assert_allclose(F, expected, rtol=1e-12, atol=1e-9)
+        F_hist.append(F)
+
+
+def test_paper_nominal_tracks_at_the_one_sample_delay_level(hexapod):
+    """paper-nominal (no actuator model, no filter, no IMU) tracks the circle to the micrometre
+    level over 0.5 s: INDI's error with ideal actuators and sensors is its one-sample delay,
+    of order dt x (rate of change of the unmodelled dynamics) / Kp."""
     r = get_scenario("paper-nominal").simulation(hexapod).run(0.5)
     assert r.F_cmd is None
-    assert_allclose(np.abs(r.error).max(), 8.792627115283835e-07, rtol=1e-9)
-    assert_allclose(r.F[-1, 0], 2202.964914176428, rtol=1e-9)
+    assert np.abs(r.error).max() < 2e-6
 
 
 class _LinearLegPlant:

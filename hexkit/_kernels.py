@@ -1,0 +1,172 @@
+"""Compiled hot-path kernels (numba) of the plant evaluation, four per 1 kHz RK4 step.
+
+- :func:`tree_state`: plant state vector (13,) -> Pinocchio's closed tree configuration and
+  velocity (q, v): the analytic IK of Eq. (2) and the universal-joint angle rates, the single
+  implementation behind :func:`hexkit.kinematics.configuration`;
+- :func:`joint_forces`: actuator forces plus joint friction -> tau;
+- :func:`platform_rates`: Pinocchio's ddq -> time derivative of the plant state.
+
+State vector: ``[position (3) [m], quaternion xyzw (4), velocity (3) [m/s], omega (3) [rad/s]]``,
+base frame, velocity of the platform origin. Pinocchio's free-flyer velocity and acceleration are
+in the platform (LOCAL) frame. Without numba the same functions run as plain Python (correct,
+about 50x slower).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:
+    from numba import njit
+except ImportError:  # pragma: no cover - numba is a declared dependency
+    def njit(*args, **kwargs):
+        if args and callable(args[0]):
+            return args[0]
+        return lambda f: f
+
+__all__ = ["joint_forces", "platform_rates", "tree_state"]
+
+
+@njit(cache=True)
+def _rotation(x, R):
+    """R (3, 3) from the (not necessarily normalised) xyzw quaternion x[3:7]; returns the norm."""
+    qx, qy, qz, qw = x[3], x[4], x[5], x[6]
+    n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    qx, qy, qz, qw = qx / n, qy / n, qz / n, qw / n
+    R[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
+    R[0, 1] = 2.0 * (qx * qy - qz * qw)
+    R[0, 2] = 2.0 * (qx * qz + qy * qw)
+    R[1, 0] = 2.0 * (qx * qy + qz * qw)
+    R[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
+    R[1, 2] = 2.0 * (qy * qz - qx * qw)
+    R[2, 0] = 2.0 * (qx * qz - qy * qw)
+    R[2, 1] = 2.0 * (qy * qz + qx * qw)
+    R[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
+    return n
+
+
+@njit(cache=True)
+def _quaternion_xyzw(R, out, o):
+    """Unit quaternion (xyzw) of rotation matrix R into out[o:o+4] (Shepperd's method)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        w, x, y, z = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        w, x, y, z = (R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        w, x, y, z = (R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        w, x, y, z = (R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s
+    out[o], out[o + 1], out[o + 2], out[o + 3] = x, y, z, w
+
+
+@njit(cache=True)
+def tree_state(x, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v,
+               u1_q, u2_q, act_q, u1_v, u2_v, act_v, q, v):
+    """Fill q (nq,) and v (nv,) with the closed tree configuration of plant state ``x`` (13,).
+
+    Args:
+        upper: p_i in the platform frame (6, 3). lower: b_i in the base frame (6, 3).
+        leg_frames: R0_i of the lower gimbal frames (6, 3, 3). ff_rot, ff_trans: placement of
+            the free-flyer joint frame. ff_q, ff_v: its first q / v index. u1_q ... act_v: index
+            arrays per leg.
+    """
+    R = np.empty((3, 3))
+    _rotation(x, R)
+    c0, c1, c2 = x[0], x[1], x[2]
+    vx, vy, vz = x[7], x[8], x[9]
+    wx, wy, wz = x[10], x[11], x[12]
+    # Free-flyer: pose of the platform relative to its joint frame; velocity in the LOCAL frame.
+    Rl = np.empty((3, 3))
+    for i in range(3):
+        q[ff_q + i] = (ff_rot[0, i] * (c0 - ff_trans[0]) + ff_rot[1, i] * (c1 - ff_trans[1])
+                       + ff_rot[2, i] * (c2 - ff_trans[2]))
+        for j in range(3):
+            Rl[i, j] = ff_rot[0, i] * R[0, j] + ff_rot[1, i] * R[1, j] + ff_rot[2, i] * R[2, j]
+        v[ff_v + i] = R[0, i] * vx + R[1, i] * vy + R[2, i] * vz
+        v[ff_v + 3 + i] = R[0, i] * wx + R[1, i] * wy + R[2, i] * wz
+    _quaternion_xyzw(Rl, q, ff_q + 3)
+    for k in range(6):
+        px, py, pz = upper[k, 0], upper[k, 1], upper[k, 2]
+        ax = R[0, 0] * px + R[0, 1] * py + R[0, 2] * pz  # arm R p_k, base frame
+        ay = R[1, 0] * px + R[1, 1] * py + R[1, 2] * pz
+        az = R[2, 0] * px + R[2, 1] * py + R[2, 2] * pz
+        Sx, Sy, Sz = c0 + ax - lower[k, 0], c1 + ay - lower[k, 1], c2 + az - lower[k, 2]
+        L = math.sqrt(Sx * Sx + Sy * Sy + Sz * Sz)
+        sx, sy, sz = Sx / L, Sy / L, Sz / L
+        # upper gimbal velocity v + w x arm, leg rate and unit-vector rate
+        qdx, qdy, qdz = vx + wy * az - wz * ay, vy + wz * ax - wx * az, vz + wx * ay - wy * ax
+        Ld = sx * qdx + sy * qdy + sz * qdz
+        dx, dy, dz = (qdx - Ld * sx) / L, (qdy - Ld * sy) / L, (qdz - Ld * sz) / L
+        F = leg_frames[k]
+        s0 = F[0, 0] * sx + F[1, 0] * sy + F[2, 0] * sz  # s in the gimbal frame (R0^T s)
+        s1 = F[0, 1] * sx + F[1, 1] * sy + F[2, 1] * sz
+        s2 = F[0, 2] * sx + F[1, 2] * sy + F[2, 2] * sz
+        d0 = F[0, 0] * dx + F[1, 0] * dy + F[2, 0] * dz
+        d1 = F[0, 1] * dx + F[1, 1] * dy + F[2, 1] * dz
+        d2 = F[0, 2] * dx + F[1, 2] * dy + F[2, 2] * dz
+        q[u1_q[k]] = math.atan2(-s1, s2)
+        q[u2_q[k]] = math.asin(min(1.0, max(-1.0, s0)))
+        q[act_q[k]] = L
+        # d/dt of u1 = atan2(-s1, s2) and u2 = asin(s0)
+        v[u1_v[k]] = (s1 * d2 - d1 * s2) / (s1 * s1 + s2 * s2)
+        v[u2_v[k]] = d0 / math.sqrt(1.0 - s0 * s0)
+        v[act_v[k]] = Ld
+
+
+@njit(cache=True)
+def joint_forces(v, forces, act_v, gimbal_v, friction, tau):
+    """tau (nv,) = actuator ``forces`` (6,) [N] on the prismatic joints plus joint friction.
+
+    Args:
+        friction: (prismatic viscous, prismatic Coulomb, gimbal viscous, gimbal Coulomb,
+            smoothing velocity), or an empty array for no friction.
+    """
+    tau[:] = 0.0
+    for k in range(act_v.shape[0]):
+        tau[act_v[k]] = forces[k]
+    if friction.shape[0] == 5:
+        pv, pc, gv, gc, vs = friction[0], friction[1], friction[2], friction[3], friction[4]
+        for k in range(act_v.shape[0]):
+            w = v[act_v[k]]
+            tau[act_v[k]] -= pv * w + pc * math.tanh(w / vs)
+        for k in range(gimbal_v.shape[0]):
+            w = v[gimbal_v[k]]
+            tau[gimbal_v[k]] -= gv * w + gc * math.tanh(w / vs)
+
+
+@njit(cache=True)
+def platform_rates(x, ddq, ff_v, out):
+    """Time derivative (13,) of the plant state from Pinocchio's joint accelerations ``ddq``.
+
+    The free-flyer part of ddq is the spatial acceleration in the platform frame; the classical
+    acceleration of the origin in the base frame is R (dv + w x v).
+    """
+    R = np.empty((3, 3))
+    _rotation(x, R)
+    vx, vy, vz = x[7], x[8], x[9]
+    wx, wy, wz = x[10], x[11], x[12]
+    vl = np.empty(3)
+    wl = np.empty(3)
+    for i in range(3):
+        vl[i] = R[0, i] * vx + R[1, i] * vy + R[2, i] * vz
+        wl[i] = R[0, i] * wx + R[1, i] * wy + R[2, i] * wz
+    al0 = ddq[ff_v] + wl[1] * vl[2] - wl[2] * vl[1]
+    al1 = ddq[ff_v + 1] + wl[2] * vl[0] - wl[0] * vl[2]
+    al2 = ddq[ff_v + 2] + wl[0] * vl[1] - wl[1] * vl[0]
+    out[0], out[1], out[2] = vx, vy, vz
+    # d/dt q = 0.5 [w; 0] (x) q, w in the base frame (Hamilton product, xyzw storage)
+    qx, qy, qz, qw = x[3], x[4], x[5], x[6]
+    out[3] = 0.5 * (wx * qw + wy * qz - wz * qy)
+    out[4] = 0.5 * (wy * qw + wz * qx - wx * qz)
+    out[5] = 0.5 * (wz * qw + wx * qy - wy * qx)
+    out[6] = 0.5 * (-wx * qx - wy * qy - wz * qz)
+    for i in range(3):
+        out[7 + i] = R[i, 0] * al0 + R[i, 1] * al1 + R[i, 2] * al2
+        out[10 + i] = R[i, 0] * ddq[ff_v + 3] + R[i, 1] * ddq[ff_v + 4] + R[i, 2] * ddq[ff_v + 5]

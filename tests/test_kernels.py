@@ -1,0 +1,61 @@
+"""The compiled plant kernels against independent routes (Pinocchio, numpy)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numpy.testing import assert_allclose
+
+import hexkit as hk
+from hexkit._kernels import _quaternion_xyzw, _rotation, joint_forces, platform_rates
+
+
+def test_quaternion_conversions_match_pinocchio():
+    """Matrix <-> xyzw quaternion in the kernels equals Pinocchio's on random rotations,
+    including those near 180 deg about each axis (every branch of Shepperd's method)."""
+    rng = np.random.default_rng(0)
+    rotations = [pin.exp3(rng.normal(size=3)) for _ in range(50)]
+    rotations += [pin.exp3(np.pi * 0.999 * e) for e in np.eye(3)]
+    for R in rotations:
+        q = np.zeros(4)
+        _quaternion_xyzw(R, q, 0)
+        ref = pin.Quaternion(R).coeffs()
+        assert_allclose(q * np.sign(q @ ref), ref, atol=1e-12)
+        x = np.zeros(13)
+        x[3:7] = 3.0 * q  # not normalised on purpose
+        R2 = np.empty((3, 3))
+        _rotation(x, R2)
+        assert_allclose(R2, R, atol=1e-12)
+
+
+def test_joint_forces_match_the_friction_law():
+    """tau = F on the prismatic joints minus c_v qd + c_c tanh(qd / v_s), computed by hand."""
+    h = hk.load()
+    f = hk.FrictionParams()
+    lay = h.kernel_layout
+    rng = np.random.default_rng(1)
+    v = rng.normal(size=h.nv) * 0.01
+    F = rng.uniform(0, 1e4, 6)
+    tau = np.empty(h.nv)
+    joint_forces(v, F, lay.act_v, lay.gimbal_v, np.array([f.prismatic_viscous, f.prismatic_coulomb, f.gimbal_viscous,
+                                                          f.gimbal_coulomb, f.smoothing_velocity]), tau)
+    ia, ig = h.act_idx_v, lay.gimbal_v
+    assert_allclose(tau[ia], F - f.prismatic_viscous * v[ia] - f.prismatic_coulomb * np.tanh(v[ia] / f.smoothing_velocity))
+    assert_allclose(tau[ig], -f.gimbal_viscous * v[ig] - f.gimbal_coulomb * np.tanh(v[ig] / f.smoothing_velocity))
+    others = np.setdiff1d(np.arange(h.nv), np.concatenate([ia, ig]))
+    assert np.all(tau[others] == 0)
+
+
+def test_platform_rates_is_the_classical_acceleration():
+    """platform_rates maps Pinocchio's LOCAL spatial acceleration to the base-frame classical
+    acceleration R (dv + w x v), checked with numpy on a random state."""
+    rng = np.random.default_rng(2)
+    R = pin.exp3(rng.normal(size=3))
+    x = np.concatenate([rng.normal(size=3), pin.Quaternion(R).coeffs(), rng.normal(size=6)])
+    ddq = rng.normal(size=24)
+    out = np.empty(13)
+    platform_rates(x, ddq, 18, out)
+    vl, wl = R.T @ x[7:10], R.T @ x[10:13]
+    assert_allclose(out[7:10], R @ (ddq[18:21] + np.cross(wl, vl)), atol=1e-12)
+    assert_allclose(out[10:13], R @ ddq[21:24], atol=1e-12)
+    assert_allclose(out[:3], x[7:10])
