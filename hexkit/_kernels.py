@@ -26,7 +26,7 @@ except ImportError:  # pragma: no cover - numba is a declared dependency
             return args[0]
         return lambda f: f
 
-__all__ = ["joint_forces", "platform_rates", "tree_state"]
+__all__ = ["joint_forces", "platform_rates", "spd_solve", "tree_state"]
 
 
 @njit(cache=True)
@@ -170,3 +170,38 @@ def platform_rates(x, ddq, ff_v, out):
     for i in range(3):
         out[7 + i] = R[i, 0] * al0 + R[i, 1] * al1 + R[i, 2] * al2
         out[10 + i] = R[i, 0] * ddq[ff_v + 3] + R[i, 1] * ddq[ff_v + 4] + R[i, 2] * ddq[ff_v + 5]
+
+
+@njit(cache=True)
+def spd_solve(A, b, out):
+    """Solve A x = b for a symmetric positive definite A (n, n) by Cholesky into ``out`` (n,);
+    returns False (``out`` untouched) when A is not numerically positive definite.
+
+    numpy's general ``solve`` costs ~20 us of call overhead on 6 x 6; this about 1 us.
+    """
+    n = A.shape[0]
+    C = np.zeros((n, n))
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= C[j, k] * C[j, k]
+        if not d > 0.0:  # also catches NaN
+            return False
+        C[j, j] = math.sqrt(d)
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= C[i, k] * C[j, k]
+            C[i, j] = s / C[j, j]
+    y = np.empty(n)
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= C[i, k] * y[k]
+        y[i] = s / C[i, i]
+    for i in range(n - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, n):
+            s -= C[k, i] * out[k]
+        out[i] = s / C[i, i]
+    return True

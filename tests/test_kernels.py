@@ -59,3 +59,22 @@ def test_platform_rates_is_the_classical_acceleration():
     assert_allclose(out[7:10], R @ (ddq[18:21] + np.cross(wl, vl)), atol=1e-12)
     assert_allclose(out[10:13], R @ ddq[21:24], atol=1e-12)
     assert_allclose(out[:3], x[7:10])
+
+
+def test_spd_solve_matches_numpy_and_refuses_indefinite():
+    """The Cholesky solve equals numpy.linalg.solve on random SPD systems and reports failure
+    (without writing) on an indefinite or NaN matrix."""
+    from hexkit._kernels import spd_solve
+
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        A = rng.normal(size=(6, 6))
+        A = A @ A.T + 1e-3 * np.eye(6)
+        b = rng.normal(size=6)
+        x = np.empty(6)
+        assert spd_solve(A, b, x)
+        assert_allclose(x, np.linalg.solve(A, b), rtol=1e-9, atol=1e-12)
+    x = np.full(6, 7.0)
+    assert not spd_solve(np.diag([1.0, 1, 1, -1, 1, 1]), np.ones(6), x)
+    assert not spd_solve(np.full((6, 6), np.nan), np.ones(6), x)
+    assert np.all(x == 7.0)

@@ -35,6 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..actuators import ActuatorParams, LagActuator
+from .._kernels import spd_solve
 from ..dynamics import ConstrainedDynamics
 from ..effectiveness import effectiveness_pinocchio, effectiveness_platform_only
 from ..errors import ParameterError, SingularPoseError, UnknownOptionError
@@ -151,10 +152,9 @@ class IndiController:
             G = self.nominal_effectiveness(pose)
         self.last_G = G
         nu = self.gains.virtual_control(measurement, reference)
-        try:
-            dF = np.linalg.solve(G, nu - measurement.Ldd)
-        except np.linalg.LinAlgError:
-            raise SingularPoseError(f"nominal G is singular at t = {measurement.t:.4f} s") from None
+        dF = np.empty(6)
+        if not spd_solve(G, nu - measurement.Ldd, dF):  # G_n is symmetric positive definite
+            raise SingularPoseError(f"nominal G is not positive definite at t = {measurement.t:.4f} s")
         F0 = self._aligned_force()
         if self._filter is not None:
             F0 = self._filter.step(F0)
