@@ -18,7 +18,8 @@ def add_parser(sub) -> None:
     p.add_argument("--scenario", required=True, help="scenario name (see 'hexkit scenarios')")
     p.add_argument("--duration", type=float, help="run length [s] (default: the scenario's)")
     p.add_argument("--rate", type=float, help="control rate [Hz] (default: the scenario's, 1000)")
-    p.add_argument("--mass-scale", type=float, help="controller's platform mass / true mass")
+    p.add_argument("--mass-scale", type=float,
+                   help="controller's platform mass and inertia / the true ones (1.5: model 50 %% heavier)")
     p.add_argument("--bandwidth-hz", type=float, help="outer-loop bandwidth of INDI/NDI [Hz] (default 8)")
     p.add_argument("--damping", type=float, help="outer-loop damping ratio (default 0.9)")
     p.add_argument("--reference", metavar="FILE.csv",
@@ -64,10 +65,11 @@ def run(args) -> int:
         check_output(path, option)
     scenario = get_scenario(args.scenario)
     changes = {}
-    for opt, key in ((args.duration, "duration"), (args.rate, "rate_hz"), (args.mass_scale, "mass_scale")):
+    for opt, key, flag in ((args.duration, "duration", "--duration"), (args.rate, "rate_hz", "--rate"),
+                           (args.mass_scale, "mass_scale", "--mass-scale")):
         if opt is not None:
             if not (math.isfinite(opt) and opt > 0):
-                raise ParameterError(key, f"must be a finite number > 0, got {opt}")
+                raise ParameterError(flag, f"must be a finite number > 0, got {opt}")
             changes[key] = opt
     if args.bandwidth_hz is not None or args.damping is not None:
         from ..controllers import LoopGains
