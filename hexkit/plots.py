@@ -26,14 +26,17 @@ def plot_tracking(result, path: str | Path, title: str | None = None) -> Path:
     fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True, constrained_layout=True)
     t = result.t
     colors = plt.cm.tab10(np.arange(6))
+    # Errors in mm, or in um when they are far below a millimetre (INDI on an ideal plant).
+    small = result.steps > 0 and np.abs(result.error).max() < 1e-5
+    escale, eunit = (1e6, "um") if small else (1e3, "mm")
     for i in range(6):
         axes[0].plot(t, result.L[:, i], color=colors[i], lw=1.2, label=f"leg {i}")
         axes[0].plot(t, result.L_ref[:, i], color=colors[i], lw=0.8, ls="--")
-        axes[1].plot(t, 1e3 * result.error[:, i], color=colors[i], lw=0.9)
+        axes[1].plot(t, escale * result.error[:, i], color=colors[i], lw=0.9)
         axes[2].plot(t, 1e-3 * result.F[:, i], color=colors[i], lw=0.9)
     axes[0].set_ylabel("leg length L [m]\n(solid: actual, dashed: reference)")
     axes[0].legend(ncol=6, fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False)
-    axes[1].set_ylabel("tracking error L_ref - L [mm]")
+    axes[1].set_ylabel(f"tracking error L_ref - L [{eunit}]")
     if result.steps and np.abs(result.error).max() > 0.5e-3:  # show the paper's 2 mm bound when in range
         axes[1].axhline(2.0, color="k", lw=0.6, ls=":")
         axes[1].axhline(-2.0, color="k", lw=0.6, ls=":")
