@@ -1,0 +1,42 @@
+"""The example scripts run and agree with the library's own analysis."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_conditioning_example_matches_the_analysis_module():
+    """Example 01's hand-computed margin at neutral equals hexkit.robustness's rho for the
+    set-point platform-only G_n (a second implementation), and cond(G) grows with heave."""
+    from hexkit import load
+    from hexkit.analysis import sample_workspace
+    from hexkit.robustness import Nominal, margin_map
+
+    rows = _load("01_conditioning_along_heave").main(points=5)
+    z, cond, _, rho = np.array(rows).T
+    assert np.all(np.diff(cond) > 0)
+    h = load()
+    m = margin_map(h, sample_workspace(h, np.zeros((1, 6))), Nominal())
+    neutral = int(np.argmin(np.abs(z)))
+    np.testing.assert_allclose(rho[neutral], m.rho["true"][0], rtol=1e-6)
+
+
+@pytest.mark.parametrize("duration", [0.3])
+def test_custom_trajectory_example_runs(duration):
+    """Example 02 runs a user-defined trajectory through the library for each mass scale."""
+    out = _load("02_custom_trajectory_study").main(duration=duration, scales=(1.0, 1.5))
+    assert [s["steps"] for s in out] == [300, 300]
+    assert all(not s["diverged"] and s["max_abs_leg_error_m"] < 2e-3 for s in out)
