@@ -116,11 +116,6 @@ class HexapodModel:
     ff_idx_q: int = field(init=False)
     ff_idx_v: int = field(init=False)
 
-    @functools.cached_property
-    def ffjoint_is_translation(self) -> bool:
-        """Whether the free-flyer joint frame has the base orientation (true for the SRS)."""
-        return bool(np.allclose(self.T_world_ffjoint.rotation, np.eye(3), atol=0, rtol=0))
-
     def __post_init__(self) -> None:
         joints = self.model.joints
         for name in ("act", "u1", "u2"):
