@@ -78,3 +78,38 @@ def test_spd_solve_matches_numpy_and_refuses_indefinite():
     assert not spd_solve(np.diag([1.0, 1, 1, -1, 1, 1]), np.ones(6), x)
     assert not spd_solve(np.full((6, 6), np.nan), np.ones(6), x)
     assert np.all(x == 7.0)
+
+
+def test_rotated_free_flyer_placement_closes(tmp_path):
+    """A URDF whose floating joint carries a 60 deg yaw (platform joints rotated back, so the
+    mechanism is the SRS) loads, and the kernel's configuration closes every loop and maps back
+    to the same pose: the general (non-identity) free-flyer branch."""
+    import re
+
+    text = hk.generate_urdf()
+    yaw = np.pi / 3
+    text, n = re.subn(r'(<joint name="platform_free" type="floating">.*?<origin xyz="[^"]+") rpy="0 0 0"',
+                      lambda m: f'{m.group(1)} rpy="0 0 {yaw!r}"', text)
+    assert n == 1
+    c, s = np.cos(-yaw), np.sin(-yaw)
+
+    def rotate(m):
+        x, y, z = (float(v) for v in m.group(2).split())
+        return f'{m.group(1)}<origin xyz="{float(c * x - s * y)!r} {float(s * x + c * y)!r} {z!r}" rpy="0 0 0"/>'
+
+    text = re.sub(r'(<joint name="platform_sph\d_fixed" type="fixed"><parent link="platform"/>'
+                  r'<child link="platform_sph\d"/>)<origin xyz="([^"]+)" rpy="0 0 0"/>', rotate, text)
+    path = tmp_path / "rotated.urdf"
+    path.write_text(text)
+    h = hk.load(path)
+    assert not np.allclose(h.T_world_ffjoint.rotation, np.eye(3))
+    data = h.create_data()
+    rng = np.random.default_rng(5)
+    for off in rng.uniform(-1, 1, (20, 6)) * [0.2, 0.2, 0.1, 0.1, 0.1, 0.1]:
+        pose = hk.pose_from_offset(h, off)
+        q, v = hk.configuration(h, pose, hk.Twist(rng.normal(size=3) * 0.2, rng.normal(size=3) * 0.2))
+        assert h.closure_residuals(data, q).max() < 1e-10
+        assert np.abs(h.constraint_jacobian(data, q) @ v).max() < 1e-10
+        back = hk.kinematics.pose_from_configuration(h, q)
+        assert_allclose(back.position, pose.position, atol=1e-12)
+        assert_allclose(back.rotation, pose.rotation, atol=1e-12)
