@@ -116,7 +116,10 @@ def page(viewer, browser, tmp_path_factory):
     if close.count():
         close.first.click()
     page.first_frame_s = time.monotonic() - start
-    page.get_by_role("button", name="Play").click()
+    play = page.get_by_role("button", name="Play")
+    wait_for(lambda: play.count() > 0, 30,
+             f"the Play button (the viewer starts paused; runner running={viewer.runner.snapshot().running})")
+    play.click()
     wait_for(lambda: viewer.runner.snapshot().running, 10, "Play to start the simulation")
     page.shots = tmp_path_factory.mktemp("viewer_browser")
     try:

@@ -70,7 +70,9 @@ class LiveViewer:
     def _build_gui(self, s: RunnerSettings) -> None:
         gui = self.server.gui
         with gui.add_folder("Simulation"):
-            self.pause_button = gui.add_button("Pause", icon="player-pause")
+            running = self.runner.snapshot().running  # label the state we start in, not only after a frame
+            self.pause_button = gui.add_button("Pause" if running else "Play",
+                                               icon="player-pause" if running else "player-play")
             self.reset_button = gui.add_button("Reset", icon="refresh")
             self.scenario = gui.add_dropdown("Scenario", tuple(SCENARIOS), initial_value=s.scenario)
             self.trajectory = gui.add_dropdown("Trajectory", tuple(TRAJECTORIES), initial_value=s.trajectory)
