@@ -117,8 +117,14 @@ def page(viewer, browser, tmp_path_factory):
         close.first.click()
     page.first_frame_s = time.monotonic() - start
     play = page.get_by_role("button", name="Play")
-    wait_for(lambda: play.count() > 0, 30,
-             f"the Play button (the viewer starts paused; runner running={viewer.runner.snapshot().running})")
+    try:
+        wait_for(lambda: play.count() > 0, 30, "the Play button")
+    except pytest.fail.Exception:
+        shot = tmp_path_factory.mktemp("viewer_browser_failure") / "no_play_button.png"
+        page.screenshot(path=str(shot))
+        labels = [b.inner_text() for b in page.get_by_role("button").all()]
+        pytest.fail(f"no Play button after 30 s (runner running={viewer.runner.snapshot().running}, "
+                    f"buttons on the page: {labels}, screenshot {shot})")
     play.click()
     wait_for(lambda: viewer.runner.snapshot().running, 10, "Play to start the simulation")
     page.shots = tmp_path_factory.mktemp("viewer_browser")
