@@ -107,24 +107,31 @@ def page(viewer, browser, tmp_path_factory):
     page = context.new_page()
     url = f"http://127.0.0.1:{viewer.server.get_port()}"
     start = time.monotonic()
-    page.goto(url)
-    wait_for(lambda: len(viewer.server.get_clients()) >= 1, 30, "the page to connect")
-    wait_for(lambda: platform_pixels(page) > MIN_PLATFORM_PIXELS, 30, "the first 3D frame with the platform",
-             interval=0.5)
-    close = page.locator(".mantine-Notification-root", has_text="Software WebGL").locator(
-        ".mantine-Notification-closeButton")
-    if close.count():
-        close.first.click()
-    page.first_frame_s = time.monotonic() - start
     play = page.get_by_role("button", name="Play")
-    try:
-        wait_for(lambda: play.count() > 0, 30, "the Play button")
-    except pytest.fail.Exception:
-        shot = tmp_path_factory.mktemp("viewer_browser_failure") / "no_play_button.png"
-        page.screenshot(path=str(shot))
-        labels = [b.inner_text() for b in page.get_by_role("button").all()]
-        pytest.fail(f"no Play button after 30 s (runner running={viewer.runner.snapshot().running}, "
-                    f"buttons on the page: {labels}, screenshot {shot})")
+    # Twice at most: in 2 of about 10 fresh-venv CI runs the GUI panel never arrived in the first
+    # page load (canvas drawn, no buttons); a reload brought it. A second miss fails with evidence.
+    for attempt in (1, 2):
+        page.goto(url)
+        wait_for(lambda: len(viewer.server.get_clients()) >= 1, 30, "the page to connect")
+        wait_for(lambda: platform_pixels(page) > MIN_PLATFORM_PIXELS, 30, "the first 3D frame with the platform",
+                 interval=0.5)
+        close = page.locator(".mantine-Notification-root", has_text="Software WebGL").locator(
+            ".mantine-Notification-closeButton")
+        if close.count():
+            close.first.click()
+        page.first_frame_s = time.monotonic() - start
+        try:
+            wait_for(lambda: play.count() > 0, 30, "the Play button")
+            break
+        except pytest.fail.Exception:
+            shot = tmp_path_factory.mktemp("viewer_browser_failure") / f"no_play_button_{attempt}.png"
+            page.screenshot(path=str(shot))
+            labels = [b.inner_text() for b in page.get_by_role("button").all()]
+            message = (f"no Play button after 30 s (load {attempt}; runner running="
+                       f"{viewer.runner.snapshot().running}, buttons on the page: {labels}, screenshot {shot})")
+            print(message)
+            if attempt == 2:
+                pytest.fail(message)
     play.click()
     wait_for(lambda: viewer.runner.snapshot().running, 10, "Play to start the simulation")
     page.shots = tmp_path_factory.mktemp("viewer_browser")
