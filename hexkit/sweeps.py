@@ -482,7 +482,7 @@ def format_table(result: SweepResult) -> str:
 
 
 def plot_sweep(result: SweepResult, path: str | Path) -> Path:
-    """Max and rms leg error [mm] against the axis value (log scales where the data allow);
+    """Max and rms leg error [mm, or um when all are small] against the axis value (log scales where the data allow);
     diverged cases marked with a red cross, their error up to the divergence."""
     import matplotlib
 
@@ -492,11 +492,14 @@ def plot_sweep(result: SweepResult, path: str | Path) -> Path:
     rows = [r for r in result.rows() if r["status"] != "failed"]
     fig, ax = plt.subplots(figsize=(7.5, 4.5), constrained_layout=True)
     x = [r["value"] for r in rows]
-    ax.plot(x, [1e3 * r["max_abs_leg_error_m"] for r in rows], "o-", label="max |L_ref - L|")
-    ax.plot(x, [1e3 * r["rms_leg_error_m"] for r in rows], "s--", label="rms (L_ref - L)")
+    # mm, or um when every error is far below a millimetre (INDI on ideal sensors)
+    small = bool(rows) and max(r["max_abs_leg_error_m"] for r in rows) < 1e-5
+    scale, eunit = (1e6, "um") if small else (1e3, "mm")
+    ax.plot(x, [scale * r["max_abs_leg_error_m"] for r in rows], "o-", label="max |L_ref - L|")
+    ax.plot(x, [scale * r["rms_leg_error_m"] for r in rows], "s--", label="rms (L_ref - L)")
     bad = [r for r in rows if r["status"] == "diverged"]
     if bad:
-        ax.plot([r["value"] for r in bad], [1e3 * r["max_abs_leg_error_m"] for r in bad], "rx", ms=12, mew=2,
+        ax.plot([r["value"] for r in bad], [scale * r["max_abs_leg_error_m"] for r in bad], "rx", ms=12, mew=2,
                 label="diverged")
     axis = AXES.get(result.axis)
     if axis is not None and axis.log:
@@ -509,7 +512,7 @@ def plot_sweep(result: SweepResult, path: str | Path) -> Path:
         ax.set_yscale("log")
     unit = f" [{result.unit}]" if result.unit else ""
     ax.set_xlabel(f"{result.axis}{unit}")
-    ax.set_ylabel("leg tracking error [mm]")
+    ax.set_ylabel(f"leg tracking error [{eunit}]")
     ax.set_title(f"{result.scenario}: {result.duration:g} s runs, seed {result.seed}", fontsize=10)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=9)
