@@ -179,6 +179,19 @@ def simulate_margin(hexapod: HexapodModel, k: float, scheme: str, scenario: str 
     return MarginRun(k, scheme, rate < 1.0, rate, predicted, False, "", err)
 
 
+def _recorder(hexapod, scheme: str, scenario, duration: float, progress, runs: list):
+    """A function k -> MarginRun that simulates, appends to ``runs`` and reports progress."""
+
+    def run(k):
+        r = simulate_margin(hexapod, k, scheme, scenario, duration)
+        runs.append(r)
+        if progress is not None:
+            progress(r)
+        return r
+
+    return run
+
+
 def bisect_boundary(hexapod: HexapodModel, scheme: str, k_stable: float, k_unstable: float,
                     rel_tol: float = 0.01, scenario: str | Scenario = "paper-setpoint",
                     duration: float = 0.6, progress=None, known: tuple[bool, bool] | None = None
@@ -191,13 +204,10 @@ def bisect_boundary(hexapod: HexapodModel, scheme: str, k_stable: float, k_unsta
         ParameterError: the end points do not bracket the boundary.
     """
     runs = []
+    simulate = _recorder(hexapod, scheme, scenario, duration, progress, runs)
 
     def run(k):
-        r = simulate_margin(hexapod, k, scheme, scenario, duration)
-        runs.append(r)
-        if progress is not None:
-            progress(r)
-        return r.converged
+        return simulate(k).converged
 
     if known is None and not run(k_stable):
         raise ParameterError("k_stable", f"k = {k_stable:.4g} does not converge ({scheme} scheme)")
@@ -261,14 +271,7 @@ def check_boundary(hexapod: HexapodModel, scheme: str, side: str, margin: float 
         raise ParameterError("side", f"no finite predicted {side} boundary for the {scheme} scheme")
     sign = 1.0 if side == "lower" else -1.0
     runs = []
-
-    def run(k):
-        r = simulate_margin(hexapod, k, scheme, scenario, duration)
-        runs.append(r)
-        if progress is not None:
-            progress(r)
-        return r
-
+    run = _recorder(hexapod, scheme, scenario, duration, progress, runs)
     inside, outside = run(k_pred * (1 + sign * margin)), run(k_pred * (1 - sign * margin))
     confirmed = inside.converged and not outside.converged
     simulated = None

@@ -47,6 +47,11 @@ class Trajectory(Protocol):
         ...
 
 
+def _check_dof(dof: str) -> None:
+    if dof not in _DOFS:
+        raise ParameterError("dof", f"must be one of {_DOFS}, got {dof!r}")
+
+
 def _check_finite(obj, names):
     for n in names:
         v = getattr(obj, n)
@@ -99,8 +104,7 @@ class Sine:
     phase: float = 0.0
 
     def __post_init__(self):
-        if self.dof not in _DOFS:
-            raise ParameterError("dof", f"must be one of {_DOFS}, got {self.dof!r}")
+        _check_dof(self.dof)
         _check_finite(self, ("amplitude", "frequency", "phase"))
 
     def offset(self, t):
@@ -129,8 +133,7 @@ class FilteredStep:
     bandwidth: float = 1.0
 
     def __post_init__(self):
-        if self.dof not in _DOFS:
-            raise ParameterError("dof", f"must be one of {_DOFS}, got {self.dof!r}")
+        _check_dof(self.dof)
         _check_finite(self, ("amplitude", "t_step", "bandwidth"))
         if self.bandwidth <= 0:
             raise ParameterError("bandwidth", f"must be > 0, got {self.bandwidth}")
@@ -220,16 +223,15 @@ def platform_reference(hexapod: HexapodModel, trajectory: Trajectory, t: float):
     g = hexapod.geometry
     roll, pitch, yaw = p[3:]
     R = euler_to_rotation(roll, pitch, yaw) @ g.neutral_rotation
-    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    cp, sp, cy, sy = math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
     # omega = E(angles) @ angle rates for R = Rz(yaw) Ry(pitch) Rx(roll), base frame.
     E = np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
-    dr, dp, dy = v[3:]
+    _, dp, dy = v[3:]
     dE = np.array([[-sy * dy * cp - cy * sp * dp, -cy * dy, 0.0],
                    [cy * dy * cp - sy * sp * dp, -sy * dy, 0.0],
                    [-cp * dp, 0.0, 0.0]])
     omega = E @ v[3:]
     alpha = E @ a[3:] + dE @ v[3:]
-    del cr, sr, dr
     pose = Pose(g.neutral_position + p[:3], R)
     return pose, Twist(v[:3].copy(), omega), np.concatenate([a[:3], alpha])
 
