@@ -8,12 +8,8 @@ workspace conditioning analysis and a viser viewer.
 from __future__ import annotations
 
 import importlib as _importlib
-from importlib.metadata import PackageNotFoundError as _PackageNotFoundError, version as _version
 
-try:
-    __version__ = _version("hexkit")
-except _PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0+source"
+from ._version import __version__
 
 # Public name -> the module that defines it. Loaded on first access (PEP 562), so that importing
 # hexkit (e.g. for ``hexkit --help`` or ``--version``) does not load Pinocchio, numba or scipy.

@@ -34,7 +34,7 @@ class _UsageError(Exception):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from ._version import __version__
 
     parser = _Parser(prog="hexkit", description="Hexapod motion-system toolkit (SRS, INDI control).")
     parser.add_argument("--version", action="version", version=f"hexkit {__version__}")

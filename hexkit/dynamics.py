@@ -30,7 +30,7 @@ from .params import FrictionParams
 __all__ = ["ConstrainedDynamics", "PLANTS", "PlantAcceleration", "ReducedDynamics", "make_plant", "state_from_pose", "state_to_pose_twist"]
 
 
-PLANTS = ("kernel", "pinocchio")
+from .choices import PLANTS  # noqa: E402 (the names live where scenarios import them light)
 
 
 class PlantAcceleration(NamedTuple):

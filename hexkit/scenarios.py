@@ -19,16 +19,22 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
+# Light imports only (numpy, no Pinocchio / numba / scipy): the presets below are built on import,
+# and `hexkit scenarios` lists them in a fraction of a second. The controllers and the simulation
+# are imported by the functions that build them.
 from .actuators import ActuatorParams
-from .controllers import IndiController, LoopGains, NdiController, PidController, PidGains
-from .dynamics import PLANTS
+from .choices import PLANTS, STARTS
+from .controllers import LoopGains, PidGains
 from .errors import ParameterError, UnknownOptionError
-from .model import HexapodModel
 from .params import FrictionParams
 from .sensors import SensorParams
-from .simulation import STARTS, Simulation
 from .trajectories import Circle, Trajectory
+
+if TYPE_CHECKING:
+    from .model import HexapodModel
+    from .simulation import Simulation
 
 __all__ = ["CONTROLLERS", "LOOPS", "PAPER_SCENARIOS", "REALISTIC_ACTUATOR", "REALISTIC_SENSOR", "SCENARIOS",
            "SRS_SCENARIOS", "SRS_TWIN", "Scenario", "build_controller", "get_scenario"]
@@ -128,6 +134,8 @@ class Scenario:
 
     def simulation(self, hexapod: HexapodModel) -> Simulation:
         """A ready-to-run :class:`Simulation` of this scenario."""
+        from .simulation import Simulation
+
         meta = {"scenario": self.name, "description": self.description, "mass_scale": self.mass_scale,
                 "g_source": self.g_source, "g_model": self.g_model, "synchronised": self.synchronised,
                 "friction": dataclasses.asdict(self.friction) if self.friction else None,
@@ -150,6 +158,8 @@ class Scenario:
 
 def build_controller(s: Scenario, hexapod: HexapodModel):
     """The controller a scenario describes."""
+    from .controllers import IndiController, NdiController, PidController
+
     if s.controller == "indi":
         model = (s.indi_actuator or s.actuator) if s.indi_actuator_model else None
         return IndiController(hexapod, s.gains, s.g_source, s.g_model, s.mass_scale, s.sensor, s.synchronised,

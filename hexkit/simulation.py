@@ -59,7 +59,7 @@ from .trajectories import Trajectory, leg_reference, platform_reference, sample_
 
 __all__ = ["STARTS", "Sample", "SimResult", "Simulation", "saturation_notes"]
 
-STARTS = ("reference", "rest")
+from .choices import STARTS  # noqa: E402 (the names live where scenarios import them light)
 
 
 def _limit(value, name: str) -> np.ndarray | None:

@@ -16,13 +16,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
 from .errors import HexkitError, ParameterError, StrokeError
-from .kinematics import Pose, Twist, euler_to_rotation, inverse_kinematics, leg_jacobian, leg_velocity_product
-from .model import HexapodModel
+
+if TYPE_CHECKING:  # kinematics and model load Pinocchio: imported where used, so that the
+    from .model import HexapodModel  # reference motions stay light (`hexkit scenarios`)
 
 __all__ = [
     "Circle",
@@ -252,6 +253,8 @@ class PoseSeries:
 
 def platform_reference(hexapod: HexapodModel, trajectory: Trajectory, t: float):
     """Platform pose, twist and acceleration [c_ddot; omega_dot] (6,) at ``t``, base frame."""
+    from .kinematics import Pose, Twist, euler_to_rotation
+
     p, v, a = trajectory.offset(t)
     g = hexapod.geometry
     roll, pitch, yaw = p[3:]
@@ -287,6 +290,8 @@ class LegReference(NamedTuple):
 
 def leg_reference(hexapod: HexapodModel, trajectory: Trajectory, t: float, check_stroke: bool = True):
     """(L_d, L_dot_d, L_ddot_d, pose) at time ``t``; raises :class:`StrokeError` naming the time."""
+    from .kinematics import inverse_kinematics, leg_jacobian, leg_velocity_product
+
     pose, twist, acc = platform_reference(hexapod, trajectory, t)
     legs = inverse_kinematics(hexapod, pose, check_stroke=check_stroke, time=t)
     H = leg_jacobian(legs)

@@ -21,12 +21,6 @@ import numpy as np
 
 from .errors import ParameterError
 
-try:
-    from numba import njit
-except ImportError:  # pragma: no cover - numba is a declared dependency
-    def njit(*args, **kwargs):
-        return args[0] if args and callable(args[0]) else (lambda f: f)
-
 __all__ = ["LIMITS", "MAX_POSES", "MAX_STEPS", "check_steps", "integer", "limited", "name", "number", "pose_defect", "rotation", "vector"]
 
 MAX_STEPS = 1_000_000
@@ -153,8 +147,7 @@ def check_steps(duration: float, rate_hz: float, field: str = "duration") -> int
     return int(round(n))
 
 
-@njit(cache=True)
-def pose_defect(p, R):  # pragma: no cover - compiled
+def _pose_defect(p, R):  # pragma: no cover - compiled as pose_defect
     """max |R^T R - I| of a (3,) position and (3, 3) rotation (compiled: the 1 kHz path checks
     every pose); -1 when the position is not finite, -2 for a reflection, inf for a non-finite R."""
     if not math.isfinite(p[0] + p[1] + p[2]):
@@ -169,3 +162,18 @@ def pose_defect(p, R):  # pragma: no cover - compiled
     det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
            + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
     return -2.0 if det < 0 else worst
+
+
+def __getattr__(name: str):
+    # pose_defect is compiled on first request (PEP 562), so that the checks above, which the
+    # parameter types use, import without numba (`hexkit scenarios` stays light).
+    if name != "pose_defect":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    try:
+        from numba import njit
+    except ImportError:  # pragma: no cover - numba is a declared dependency
+        kernel = _pose_defect
+    else:
+        kernel = njit(cache=True)(_pose_defect)
+    globals()["pose_defect"] = kernel
+    return kernel

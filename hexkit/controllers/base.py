@@ -1,18 +1,24 @@
-"""The controller protocol, reference samples, and outer-loop gains in physical terms."""
+"""The controller protocol, reference samples, and the controllers' gains in physical terms.
+
+Light on purpose (numpy only): the scenario presets are built from these types, and
+``hexkit scenarios`` lists them without loading Pinocchio or numba.
+"""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
 from ..errors import ParameterError, UnknownOptionError
-from ..kinematics import Pose
 from ..sensors import Measurement
 
-__all__ = ["Controller", "FEEDFORWARDS", "LoopGains", "ReferenceSample"]
+if TYPE_CHECKING:  # annotations only; kinematics loads Pinocchio
+    from ..kinematics import Pose
+
+__all__ = ["Controller", "FEEDFORWARDS", "LoopGains", "PidGains", "ReferenceSample"]
 
 FEEDFORWARDS = ("acceleration", "none", "printed")
 
@@ -98,3 +104,21 @@ class LoopGains:
             return reference.Ldd + self.kp * (reference.L - measurement.L) + self.kd * (reference.Ld - measurement.Ld)
         e = self.kp * (reference.L - measurement.L) + self.kd * (reference.Ld - measurement.Ld)
         return e if ff == "none" else reference.Ld + e
+
+
+@dataclass(frozen=True)
+class PidGains:
+    """Gains of :class:`hexkit.controllers.PidController`.
+
+    Attributes:
+        bandwidth_hz: Triple-pole frequency w / 2 pi in [Hz].
+        gravity_feedforward: Add the static holding forces at the reference pose.
+    """
+
+    bandwidth_hz: float = 4.0
+    gravity_feedforward: bool = True
+
+    def __post_init__(self):
+        v = self.bandwidth_hz
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ParameterError("bandwidth_hz", f"must be a finite number > 0, got {v!r}")

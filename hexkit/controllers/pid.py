@@ -9,33 +9,17 @@ F_ff of the static forces holding the platform at the reference pose (nominal mo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..dynamics import ReducedDynamics
 from ..effectiveness import effectiveness_pinocchio
-from ..errors import ParameterError, SingularPoseError
+from ..errors import SingularPoseError
 from ..kinematics import Pose, Twist
 from ..model import HexapodModel
+from .base import PidGains  # defined with the other gains, where it imports light
 
 __all__ = ["PidController", "PidGains"]
-
-
-@dataclass(frozen=True)
-class PidGains:
-    """Attributes:
-        bandwidth_hz: Triple-pole frequency w / 2 pi in [Hz].
-        gravity_feedforward: Add the static holding forces at the reference pose.
-    """
-
-    bandwidth_hz: float = 4.0
-    gravity_feedforward: bool = True
-
-    def __post_init__(self):
-        v = self.bandwidth_hz
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ParameterError("bandwidth_hz", f"must be a finite number > 0, got {v!r}")
 
 
 class PidController:

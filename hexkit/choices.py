@@ -1,0 +1,19 @@
+"""Names of simulation options, kept apart from the heavy modules that implement them.
+
+The frozen parameter types (:class:`hexkit.scenarios.Scenario`) check their fields against these
+when they are built, which happens on ``import hexkit.scenarios``; keeping the names here lets
+``hexkit scenarios`` list the presets without loading Pinocchio or numba.
+:mod:`hexkit.dynamics` and :mod:`hexkit.simulation` re-export them.
+"""
+
+from __future__ import annotations
+
+__all__ = ["PLANTS", "STARTS"]
+
+PLANTS = ("kernel", "pinocchio")
+"""Plants of :func:`hexkit.dynamics.make_plant`: the compiled reduced-coordinate kernel,
+cross-checked against Pinocchio, or ``pin.constraintDynamics`` itself."""
+
+STARTS = ("reference", "rest")
+"""Starts of :class:`hexkit.simulation.Simulation`: on the reference with the true trim force, or
+at rest at its first pose (see that module's docstring)."""
