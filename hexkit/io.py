@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -26,7 +27,8 @@ from typing import Iterator
 from .errors import OutputError, ParameterError, WriteError
 
 __all__ = ["FIGURE_FORMATS", "MIN_FREE_BYTES", "OutputError", "WriteError", "atomic_write", "check_outputs",
-           "figure_format", "is_stdout_error", "save_figure", "save_npz", "write_json", "write_text"]
+           "figure_format", "is_stdout_error", "json_ready", "provenance", "save_figure", "save_npz", "write_json",
+           "write_text"]
 
 # What matplotlib's Agg, PDF, PS, SVG and PGF backends write (FigureCanvasBase.get_supported_filetypes()
 # of matplotlib 3.8-3.10); a static list so that checking an option does not import matplotlib.
@@ -177,9 +179,37 @@ def write_text(path: str | Path, text: str) -> Path:
     return Path(path)
 
 
+def json_ready(obj):
+    """``obj`` as plain JSON values: numpy scalars and arrays become numbers and lists, tuples
+    lists, paths strings, and non-finite floats ``None`` (JSON has no NaN or infinity; a
+    bare ``NaN`` in a file is not JSON that other readers accept)."""
+    if isinstance(obj, dict):
+        return {str(k): json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    if isinstance(obj, Path):
+        return str(obj)
+    if type(obj).__module__ == "numpy":
+        obj = obj.tolist() if hasattr(obj, "tolist") else obj
+        if isinstance(obj, list):
+            return json_ready(obj)
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def provenance(parameters: dict) -> dict:
+    """``{"hexkit_version": ..., "parameters": parameters}``: what every JSON output of hexkit
+    carries besides its results, so that a file says what made it."""
+    from ._version import __version__
+
+    return {"hexkit_version": __version__, "parameters": parameters}
+
+
 def write_json(path: str | Path, obj, **kwargs) -> Path:
-    """Write ``obj`` as indented JSON atomically (``kwargs`` go to :func:`json.dumps`)."""
-    return write_text(path, json.dumps(obj, indent=2, **kwargs) + "\n")
+    """Write ``obj`` as indented JSON atomically, through :func:`json_ready` (``kwargs`` go to
+    :func:`json.dumps`). The one JSON writer of hexkit."""
+    return write_text(path, json.dumps(json_ready(obj), indent=kwargs.pop("indent", 2), allow_nan=False, **kwargs) + "\n")
 
 
 def save_figure(fig, path: str | Path, **kwargs) -> Path:

@@ -1,16 +1,16 @@
-"""Output files of the subcommands: checked before any work starts, written atomically.
-
-Thin re-exports of :mod:`hexkit.io`, where the checks and the atomic writer live (the library
-writes its files through the same writer).
-"""
+"""What the subcommands share: output checks and writers (:mod:`hexkit.io`), the parameters a
+command's JSON records, and progress bars."""
 
 from __future__ import annotations
 
+import contextlib
+import sys
 from pathlib import Path
 
-from ..io import OutputError, check_outputs, save_figure, write_json, write_text
+from ..io import OutputError, check_outputs, provenance, save_figure, write_json, write_text
 
-__all__ = ["OutputError", "check_output", "check_outputs", "save_figure", "write_json", "write_text"]
+__all__ = ["OutputError", "check_output", "check_outputs", "cli_parameters", "progress_bar", "provenance",
+           "save_figure", "write_json", "write_text", "wrote"]
 
 
 def check_output(path: str | Path | None, option: str, kind: str | None = None) -> Path | None:
@@ -19,3 +19,35 @@ def check_output(path: str | Path | None, option: str, kind: str | None = None) 
     refuses two options naming one file."""
     kind = kind or ("figure" if option == "--plot" else "file")
     return check_outputs((option, path, kind)).get(option)
+
+
+def cli_parameters(args, **resolved) -> dict:
+    """The command line as parsed (``command`` and every option, defaults filled in), with
+    ``resolved`` values replacing what the command worked out from them."""
+    out = {k: v for k, v in vars(args).items() if k != "run" and not callable(v)}
+    out.update(resolved)
+    return out
+
+
+@contextlib.contextmanager
+def progress_bar(total: float, desc: str, unit: str, enabled: bool = True):
+    """A tqdm bar on stderr; yields its ``update(done)`` (increments) or None when disabled,
+    stderr is not a terminal, or ``total`` is 0."""
+    if not enabled or total <= 0:
+        yield None
+        return
+    from tqdm import tqdm
+
+    # disable=None: off when stderr is not a terminal; a float total counts seconds to 0.1.
+    fmt = ("{l_bar}{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}, {rate_fmt}]" if unit == "s"
+           else None)
+    with tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, mininterval=0.3, disable=None,
+              bar_format=fmt) as bar:
+        yield bar.update
+
+
+def wrote(*paths) -> None:
+    """One ``wrote PATH`` line on stderr per output given."""
+    for path in paths:
+        if path:
+            print(f"wrote {path}", file=sys.stderr)

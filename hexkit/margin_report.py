@@ -1,0 +1,107 @@
+"""Simulated checks of the predicted mass-scale boundaries (``hexkit condition --verify-margin``).
+
+:func:`verify_margins` runs :func:`hexkit.margin_study.check_boundary` for each scheme and side:
+closed-loop runs of ``paper-setpoint`` just inside and just outside each predicted boundary of
+the mass scale k, then a bisection of the simulated boundary. The result,
+:class:`MarginVerification`, holds the checks, their JSON and their table.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+__all__ = ["MarginVerification", "format_run", "verify_margins"]
+
+SCENARIO = "paper-setpoint"
+
+
+@dataclass(frozen=True)
+class MarginVerification:
+    """The boundary checks of :func:`verify_margins`.
+
+    Attributes:
+        checks: :class:`hexkit.margin_study.BoundaryCheck` per (scheme, side), in run order.
+        duration: Length of each run [s]. bisect_tol: Relative bisection tolerance in k.
+    """
+
+    checks: tuple
+    duration: float
+    bisect_tol: float
+
+    @property
+    def confirmed(self) -> bool:
+        """Every predicted boundary separated a converging run from a diverging one."""
+        return all(c.confirmed for c in self.checks)
+
+    def rows(self) -> list[dict]:
+        out = []
+        for c in self.checks:
+            sim = c.simulated_boundary
+            out.append({"scheme": c.scheme, "side": c.side, "predicted_inner_k": c.predicted_inner,
+                        "predicted_loop_k": c.predicted_loop, "inside_k": c.inside.k,
+                        "inside_converged": c.inside.converged, "outside_k": c.outside.k,
+                        "outside_converged": c.outside.converged, "confirmed": c.confirmed,
+                        "simulated_bracket_k": list(c.simulated) if c.simulated else None, "simulated_k": sim,
+                        "relative_difference_loop": sim / c.predicted_loop - 1 if c.simulated else math.nan,
+                        "relative_difference_inner": (sim / c.predicted_inner - 1)
+                        if c.predicted_inner > 0 and c.simulated else None,
+                        "runs": [{"k": r.k, "converged": r.converged, "growth_per_sample": r.growth_per_sample,
+                                  "predicted_rho_loop": r.predicted_rho, "diverged": r.diverged} for r in c.runs]})
+        return out
+
+    def to_json(self) -> dict:
+        return {"scenario": SCENARIO, "duration_s": self.duration, "bisect_tol": self.bisect_tol,
+                "boundaries": self.rows()}
+
+    def format_table(self) -> str:
+        head = (f"{'scheme':<7}{'side':<7}{'pred. inner k':>14}{'sim/inner-1':>12}{'pred. loop k':>14}"
+                f"{'sim/loop-1':>12}{'simulated k':>13}{'confirmed':>11}")
+        lines = [head + "   [k: -]", "-" * len(head)]
+        for o in self.rows():
+            inner = "none (0)" if o["predicted_inner_k"] <= 0 else f"{o['predicted_inner_k']:.4f}"
+            rel_inner = "-" if o["relative_difference_inner"] is None else f"{o['relative_difference_inner']:+.2%}"
+            lines.append(f"{o['scheme']:<7}{o['side']:<7}{inner:>14}{rel_inner:>12}{o['predicted_loop_k']:>14.4f}"
+                         f"{o['relative_difference_loop']:>+12.2%}{o['simulated_k']:>13.4f}{str(o['confirmed']):>11}")
+        return "\n".join(lines)
+
+
+def format_run(r) -> str:
+    """One line per simulated run (a :class:`hexkit.margin_study.MarginRun`), for progress."""
+    state = "converged" if r.converged else "DIVERGED"
+    g = "inf" if not math.isfinite(r.growth_per_sample) else f"{r.growth_per_sample:.5f}"
+    return f"  {r.scheme:<5} k = {r.k:<8.5g} growth per sample {g:>8} (predicted {r.predicted_rho:.5f})  {state}"
+
+
+def verify_margins(hexapod, schemes=("true", "sync"), sides=("lower", "upper"), bisect_tol: float = 0.01,
+                   duration: float = 0.6, progress: Callable | None = None) -> MarginVerification:
+    """Check each predicted boundary by simulation, 5 % inside and outside, then bisect.
+
+    Args:
+        hexapod: The model (default :func:`hexkit.load`).
+        schemes: Of :data:`hexkit.robustness.SCHEMES`. sides: Of :data:`hexkit.margin_study.SIDES`.
+        bisect_tol: Relative tolerance in k, in [0, 0.5). duration: Each run [s], in (0, 10].
+        progress: Called with each :class:`hexkit.margin_study.MarginRun` as it finishes.
+
+    Raises:
+        UnknownOptionError: an unknown scheme or side. ParameterError: a bad tolerance or duration.
+    """
+    from .errors import UnknownOptionError
+    from .margin_study import SIDES, check_boundary
+    from .robustness import SCHEMES
+    from .validate import number
+
+    for given, valid, what in ((schemes, SCHEMES, "--verify-scheme"), (sides, SIDES, "--verify-side")):
+        for s in given:
+            if s not in valid:
+                raise UnknownOptionError(what, s, tuple(valid) + ("both",))
+    number(bisect_tol, "--verify-tol", minimum=0, maximum=0.5, inclusive_max=False)
+    number(duration, "--verify-duration", minimum=0, maximum=10, unit="s")
+    if hexapod is None:
+        from .model import load
+
+        hexapod = load()
+    checks = tuple(check_boundary(hexapod, scheme, side, 0.05, bisect_tol, duration=duration, progress=progress)
+                   for scheme in schemes for side in sides)
+    return MarginVerification(checks, duration, bisect_tol)
