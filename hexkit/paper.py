@@ -1,19 +1,28 @@
 """The paper reproduction as a library call: every paper scenario on the ideal and the SRS-like
 loop (:mod:`hexkit.loops`), side by side, with a one-line reading of each pair.
 
-``hexkit paper`` is a thin shell around :func:`reproduce_paper`; figures are in
-:mod:`hexkit.plots` (:func:`~hexkit.plots.plot_leg_lengths` for Fig. 4,
+:func:`reproduce_paper` runs them (``progress`` counts simulated seconds across all runs);
+:func:`write_paper_outputs` writes the figures, one ``.npz`` and figure per run and the
+``summary.json`` manifest; :func:`format_paper_table` is the table ``hexkit paper`` prints.
+Figures are in :mod:`hexkit.plots` (:func:`~hexkit.plots.plot_leg_lengths` for Fig. 4,
 :func:`~hexkit.plots.plot_leg_errors` for Figs. 5-7, :func:`~hexkit.plots.plot_paper_summary`).
+
+``summary.json`` is the run's manifest: it is removed before the first file of a new run is
+written and written last, with ``files`` listing every file of the run (each written
+atomically). A directory without ``summary.json`` holds an interrupted run; files a previous
+run listed and this one did not write are removed before the new manifest appears.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from pathlib import Path
+from typing import Callable, Sequence
 
 from .errors import HexkitError, UnknownOptionError
 
-__all__ = ["PAPER_BOUND_M", "PaperPair", "PaperReproduction", "pair_rows", "reading", "reproduce_paper"]
+__all__ = ["PAPER_BOUND_M", "PaperPair", "PaperReproduction", "format_paper_table", "pair_rows", "paper_plan",
+           "reading", "reproduce_paper", "write_paper_outputs"]
 
 PAPER_BOUND_M = 2e-3
 """The paper's tracking bound: max leg error within 2e-3 m (Sect. 4, Figs. 5-7)."""
@@ -73,11 +82,13 @@ class PaperReproduction:
         pairs: One :class:`PaperPair` per scenario, in the paper's order.
         extra: Single-loop runs beyond the paper (e.g. realistic-sync).
         duration: Run length of each scenario [s].
+        parameters: The inputs of :func:`reproduce_paper`, JSON-ready.
     """
 
     pairs: list[PaperPair]
     extra: list = field(default_factory=list)
     duration: float = 10.0
+    parameters: dict = field(default_factory=dict)
 
     def results(self) -> list:
         out = []
@@ -86,12 +97,16 @@ class PaperReproduction:
         return out + list(self.extra)
 
     def to_json(self) -> dict:
-        """``{"scenarios": [...]}``: every run's summary with ``"loop"`` ("ideal" or "srs")."""
+        """``{"scenarios": [...]}``: every run's summary with ``"loop"`` ("ideal" or "srs"), and
+        the hexkit version and parameters."""
+        from .io import provenance
+
         rows = [s for p in self.pairs for s in p.summaries()]
         for r in self.extra:
             rows.append({**r.summary(), "loop": r.meta.get("loop", "ideal"), "paper_figure": "",
                          "reading": reading(r, r.meta.get("loop", "ideal"))})
-        return {"scenarios": rows, "duration_s": self.duration, "paper_bound_m": PAPER_BOUND_M}
+        return {"scenarios": rows, "duration_s": self.duration, "paper_bound_m": PAPER_BOUND_M,
+                **provenance(self.parameters)}
 
     @property
     def diverged(self) -> bool:
@@ -119,15 +134,17 @@ def reading(result, loop: str) -> str:
 
     s = result.summary()
     e = 1e3 * s["max_abs_leg_error_m"]
-    verdict = "DIVERGED" if result.diverged else ("within" if e <= 1e3 * PAPER_BOUND_M else "beyond")
-    head = f"{e:.4g} mm max ({verdict} the paper's 2 mm)"
+    sc = SCENARIOS.get(result.scenario)
+    # The 2 mm is the paper's claim for INDI; for NDI and PID it is only a yardstick.
+    bound = "the paper's 2 mm" if sc is None or sc.controller == "indi" else "2 mm"
+    verdict = "DIVERGED" if result.diverged else f"{'within' if e <= 1e3 * PAPER_BOUND_M else 'beyond'} {bound}"
+    head = f"{e:.4g} mm max ({verdict})"
     if result.steps:
         err = np.abs(result.error).max(axis=1)
         head += f" at t = {result.t[int(np.argmax(err))]:.2f} s"
         late = result.t >= 5.0
         if late.any():
             head += f", {1e3 * err[late].max():.4g} mm after 5 s"
-    sc = SCENARIOS.get(result.scenario)
     if sc is None:
         return head
     kind = sc.controller
@@ -145,8 +162,31 @@ def reading(result, loop: str) -> str:
     return f"{head}: {why}" + ("".join(f"; {n}" for n in notes))
 
 
+def paper_plan(scenarios: Sequence[str] | None = None, extra: Sequence[str] = ()) -> list[str]:
+    """The runs of :func:`reproduce_paper`, in order: each ideal-loop scenario followed by its
+    SRS-like twin, then ``extra``.
+
+    Raises:
+        UnknownOptionError: an unknown scenario name, or one that is not a paper scenario.
+    """
+    from .scenarios import PAPER_SCENARIOS, SRS_TWIN, get_scenario
+
+    inverse = {v: k for k, v in SRS_TWIN.items()}
+    ideal_names: list[str] = []
+    for n in list(scenarios) if scenarios else list(PAPER_SCENARIOS):
+        get_scenario(n)  # unknown names fail here, with the valid ones listed
+        n = inverse.get(n, n)
+        if n not in PAPER_SCENARIOS:
+            raise UnknownOptionError("paper scenario", n, PAPER_SCENARIOS + tuple(SRS_TWIN.values()))
+        if n not in ideal_names:
+            ideal_names.append(n)
+    plan = [m for n in ideal_names for m in (n, SRS_TWIN.get(n)) if m]
+    return plan + [get_scenario(n).name for n in extra]
+
+
 def reproduce_paper(duration: float = 10.0, scenarios: Sequence[str] | None = None, extra: Sequence[str] = (),
-                    executor=None, workers: int | None = None, progress: bool = False) -> PaperReproduction:
+                    executor=None, workers: int | None = None,
+                    progress: bool | Callable[[float], None] = False) -> PaperReproduction:
     """Run the paper scenarios on both loops (and ``extra`` ones on theirs).
 
     Args:
@@ -155,39 +195,133 @@ def reproduce_paper(duration: float = 10.0, scenarios: Sequence[str] | None = No
             an SRS-like name (``srs-*``) selects its pair too.
         extra: Further scenario names run alone (e.g. "realistic-sync").
         executor, workers: Where the runs go (:func:`hexkit.sweeps.map_scenarios`).
-        progress: A progress bar over the runs.
+        progress: ``progress(seconds)`` with the simulated seconds finished since its last call
+            (:mod:`hexkit.progress`; today once per finished run, from any thread), or True for
+            a bar over the simulated seconds of all runs on stderr.
 
     Raises:
         UnknownOptionError: an unknown scenario name (before anything runs).
         HexkitError: a run failed (not a divergence: that is reported in its result).
     """
-    from .scenarios import PAPER_SCENARIOS, SCENARIOS, SRS_TWIN, get_scenario
-    from .sweeps import map_scenarios
+    import contextlib
 
-    names = list(scenarios) if scenarios else list(PAPER_SCENARIOS)
-    inverse = {v: k for k, v in SRS_TWIN.items()}
-    ideal_names = []
-    for n in names:
-        get_scenario(n)  # unknown names fail here, with the valid ones listed
-        n = inverse.get(n, n)
-        if n not in PAPER_SCENARIOS:
-            raise UnknownOptionError("paper scenario", n, PAPER_SCENARIOS + tuple(SRS_TWIN.values()))
-        if n not in ideal_names:
-            ideal_names.append(n)
-    extra = [get_scenario(n).name for n in extra]
-    plan = []
-    for n in ideal_names:
-        plan.append(n)
-        if n in SRS_TWIN:
-            plan.append(SRS_TWIN[n])
-    plan += extra
-    outcomes = map_scenarios([SCENARIOS[n] for n in plan], duration, executor=executor, workers=workers, full=True,
-                             progress="paper runs" if progress else None)
+    from .progress import InlineExecutor, ReportingExecutor, progress_bar
+    from .scenarios import SCENARIOS, SRS_TWIN
+    from .sweeps import local_executor, map_scenarios
+
+    plan = paper_plan(scenarios, extra)
+    with contextlib.ExitStack() as stack:
+        if progress is True:
+            progress = stack.enter_context(progress_bar(len(plan) * duration, "hexkit paper", "s"))
+        if progress:
+            if executor is None:  # our own, so that each finished run can report
+                executor = InlineExecutor() if workers == 0 else local_executor(workers, len(plan))
+                stack.callback(executor.shutdown, wait=True, cancel_futures=True)
+            executor = ReportingExecutor(executor, lambda: progress(duration))
+        outcomes = map_scenarios([SCENARIOS[n] for n in plan], duration, executor=executor, workers=workers,
+                                 full=True)
     by = {}
     for n, out in zip(plan, outcomes):
         if isinstance(out, Exception):
             raise HexkitError(f"{n}: {out}")
         by[n] = out
+    core, alone = plan[:len(plan) - len(extra)], plan[len(plan) - len(extra):]
     pairs = [PaperPair(n, SRS_TWIN.get(n, ""), SCENARIOS[n].paper_figure, by[n], by.get(SRS_TWIN.get(n, "")))
-             for n in ideal_names]
-    return PaperReproduction(pairs, [by[n] for n in extra], duration)
+             for n in core if SCENARIOS[n].loop == "ideal"]
+    parameters = {"duration_s": duration, "scenarios": core, "extra": alone}
+    return PaperReproduction(pairs, [by[n] for n in alone], duration, parameters)
+
+
+# Paper figure -> the ideal scenario whose pair it shows.
+_FIGURES = (("fig5", "paper-nominal", "Fig. 5: nominal INDI, G from the state"),
+            ("fig6", "paper-setpoint", "Fig. 6: INDI, set-point G, simplified M_s (Eq. 24)"),
+            ("fig7", "paper-mass50", "Fig. 7: as Fig. 6 with a 50 % platform-mass mismatch"))
+
+
+def _manifest_files(manifest: Path) -> set[str]:
+    """Plain file names a previous run's manifest lists (none if absent or unreadable)."""
+    import json
+
+    try:
+        files = json.loads(manifest.read_text()).get("files", [])
+    except (OSError, ValueError, AttributeError):
+        return set()
+    return {f for f in files if isinstance(f, str) and f and Path(f).name == f and not f.startswith(".")}
+
+
+def write_paper_outputs(rep: PaperReproduction, outdir: str | Path, parameters: dict | None = None) -> dict:
+    """Write every file of a reproduction into ``outdir`` (created if missing): per run its
+    ``.npz`` and tracking figure, Fig. 4 of paper-nominal on each loop, Figs. 5-7, the summary
+    chart and the comparison figure, then the manifest ``summary.json`` (module docstring).
+
+    Args:
+        parameters: Replace the reproduction's ``parameters`` in the manifest (e.g. a command
+            line).
+
+    Returns:
+        The manifest: :meth:`PaperReproduction.to_json` with ``files``.
+    """
+    from . import plots
+    from .io import write_json
+    from .scenarios import get_scenario
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    manifest = outdir / "summary.json"
+    previous = _manifest_files(manifest)
+    manifest.unlink(missing_ok=True)  # no manifest while the directory holds a mix of two runs
+    written: list[str] = []
+
+    def out(name: str) -> Path:
+        written.append(name)
+        return outdir / name
+
+    obj = rep.to_json()
+    if parameters is not None:
+        obj["parameters"] = parameters
+    for r in rep.results():
+        r.save(out(f"{r.scenario}.npz"))
+        plots.plot_tracking(r, out(f"{r.scenario}.png"), title=f"{r.scenario}: {get_scenario(r.scenario).description}")
+    pairs = {p.name: p for p in rep.pairs}
+    if "paper-nominal" in pairs:
+        p = pairs["paper-nominal"]
+        for r, loop, name in ((p.ideal, "ideal", "ideal loop"), (p.srs, "srs", "SRS-like loop")):
+            if r is not None:
+                plots.plot_leg_lengths(r, out(f"fig4_lengths_{loop}.png"),
+                                       title=f"Fig. 4 form: {r.scenario} ({name}), leg length tracking")
+    for fig, name, title in _FIGURES:
+        if name in pairs:
+            p = pairs[name]
+            plots.plot_leg_errors([r for r in (p.ideal, p.srs) if r is not None], out(f"{fig}_errors.png"),
+                                  title=f"{title}: tracking error per leg, ideal and SRS-like loops")
+    plots.plot_paper_summary(obj["scenarios"], out("summary.png"))
+    plots.plot_comparison(rep.results(), out("comparison.png"))
+    for name in previous - set(written) - {manifest.name}:  # the previous run's, not rewritten now
+        (outdir / name).unlink(missing_ok=True)
+    obj["files"] = sorted(written)
+    write_json(manifest, obj)  # last: its presence says the run is complete
+    return obj
+
+
+def format_paper_table(rows: list[dict]) -> str:
+    """Both loops side by side, then one reading per run; the paper's claim is quoted only when
+    a scenario it makes the claim for (a paper figure) ran."""
+    def cell(r):
+        if r is None:
+            return f"{'-':>14}"
+        v = f"{1e3 * r['max_abs_leg_error_m']:.4f}"
+        return f"{v + (' DIV' if r['diverged'] else ''):>14}"
+
+    head = f"{'scenario':<20} {'paper':<10} {'ideal max [mm]':>14} {'SRS-like [mm]':>14} {'SRS-like rms':>12}  SRS-like run"
+    lines = [head, "-" * len(head)]
+    for g in pair_rows(rows):
+        ideal = next((r for r in g if r["loop"] == "ideal"), None)
+        srs = next((r for r in g if r["loop"] == "srs"), None)
+        first = ideal or srs
+        fig = f"Fig. {first['paper_figure']}" if first.get("paper_figure") else ""
+        rms = f"{1e3 * srs['rms_leg_error_m']:12.4f}" if srs else f"{'-':>12}"
+        lines.append(f"{first['scenario']:<20} {fig:<10} {cell(ideal)} {cell(srs)} {rms}  {srs['scenario'] if srs else ''}")
+    claim = any(r.get("paper_figure") for r in rows)
+    lines.append("\nReading (paper claim for INDI: every leg within 2 mm, Figs. 5-7):" if claim else "\nReading:")
+    lines += [f"  {r['scenario']:<20} [{r['loop']:>5}] {r['reading']}" for r in rows]
+    return "\n".join(lines)

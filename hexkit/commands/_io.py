@@ -1,13 +1,13 @@
 """What the subcommands share: output checks and writers (:mod:`hexkit.io`), the parameters a
-command's JSON records, and progress bars."""
+command's JSON records, and progress bars (:mod:`hexkit.progress`)."""
 
 from __future__ import annotations
 
-import contextlib
 import sys
 from pathlib import Path
 
 from ..io import OutputError, check_outputs, provenance, save_figure, write_json, write_text
+from ..progress import progress_bar
 
 __all__ = ["OutputError", "check_output", "check_outputs", "cli_parameters", "progress_bar", "provenance",
            "save_figure", "write_json", "write_text", "wrote"]
@@ -27,23 +27,6 @@ def cli_parameters(args, **resolved) -> dict:
     out = {k: v for k, v in vars(args).items() if k != "run" and not callable(v)}
     out.update(resolved)
     return out
-
-
-@contextlib.contextmanager
-def progress_bar(total: float, desc: str, unit: str, enabled: bool = True):
-    """A tqdm bar on stderr; yields its ``update(done)`` (increments) or None when disabled,
-    stderr is not a terminal, or ``total`` is 0."""
-    if not enabled or total <= 0:
-        yield None
-        return
-    from tqdm import tqdm
-
-    # disable=None: off when stderr is not a terminal; a float total counts seconds to 0.1.
-    fmt = ("{l_bar}{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}, {rate_fmt}]" if unit == "s"
-           else None)
-    with tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, mininterval=0.3, disable=None,
-              bar_format=fmt) as bar:
-        yield bar.update
 
 
 def wrote(*paths) -> None:
