@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-__all__ = ["MarginVerification", "format_run", "verify_margins"]
+__all__ = ["MarginVerification", "describe", "format_run", "verify_margins", "verify_options"]
 
 SCENARIO = "paper-setpoint"
 
@@ -74,34 +74,57 @@ def format_run(r) -> str:
     return f"  {r.scheme:<5} k = {r.k:<8.5g} growth per sample {g:>8} (predicted {r.predicted_rho:.5f})  {state}"
 
 
-def verify_margins(hexapod, schemes=("true", "sync"), sides=("lower", "upper"), bisect_tol: float = 0.01,
-                   duration: float = 0.6, progress: Callable | None = None) -> MarginVerification:
-    """Check each predicted boundary by simulation, 5 % inside and outside, then bisect.
+def describe(duration: float) -> str:
+    """The line that introduces the runs of a verification."""
+    return (f"margin verification: scenario {SCENARIO} (circle, set-point G_n, platform-only M_s, friction), "
+            f"{duration:g} s runs, pulse response growth per sample")
 
-    Args:
-        hexapod: The model (default :func:`hexkit.load`).
-        schemes: Of :data:`hexkit.robustness.SCHEMES`. sides: Of :data:`hexkit.margin_study.SIDES`.
-        bisect_tol: Relative tolerance in k, in [0, 0.5). duration: Each run [s], in (0, 10].
-        progress: Called with each :class:`hexkit.margin_study.MarginRun` as it finishes.
+
+def verify_options(scheme: str = "both", side: str = "both", bisect_tol: float | None = None,
+                   duration: float | None = None) -> dict:
+    """The checked options of :func:`verify_margins` (defaults: both schemes and sides, tolerance
+    0.01, 0.6 s runs), to validate them before any work.
 
     Raises:
         UnknownOptionError: an unknown scheme or side. ParameterError: a bad tolerance or duration.
     """
     from .errors import UnknownOptionError
-    from .margin_study import SIDES, check_boundary
+    from .margin_study import SIDES
     from .robustness import SCHEMES
     from .validate import number
 
-    for given, valid, what in ((schemes, SCHEMES, "--verify-scheme"), (sides, SIDES, "--verify-side")):
-        for s in given:
-            if s not in valid:
-                raise UnknownOptionError(what, s, tuple(valid) + ("both",))
-    number(bisect_tol, "--verify-tol", minimum=0, maximum=0.5, inclusive_max=False)
-    number(duration, "--verify-duration", minimum=0, maximum=10, unit="s")
+    chosen = []
+    for given, valid, what in ((scheme, SCHEMES, "--verify-scheme"), (side, SIDES, "--verify-side")):
+        if given != "both" and given not in valid:
+            raise UnknownOptionError(what, given, tuple(valid) + ("both",))
+        chosen.append(tuple(valid) if given == "both" else (given,))
+    bisect_tol = number(0.01 if bisect_tol is None else bisect_tol, "--verify-tol", minimum=0, maximum=0.5,
+                        inclusive_max=False)
+    duration = number(0.6 if duration is None else duration, "--verify-duration", minimum=0, maximum=10, unit="s")
+    return {"schemes": chosen[0], "sides": chosen[1], "bisect_tol": bisect_tol, "duration": duration}
+
+
+def verify_margins(hexapod=None, scheme: str = "both", side: str = "both", bisect_tol: float | None = None,
+                   duration: float | None = None, progress: Callable | None = None) -> MarginVerification:
+    """Check each predicted boundary by simulation, 5 % inside and outside, then bisect.
+
+    Args:
+        hexapod: The model (default :func:`hexkit.load`).
+        scheme: One of :data:`hexkit.robustness.SCHEMES` or "both". side: "lower", "upper" or "both".
+        bisect_tol: Relative tolerance in k, in [0, 0.5) (default 0.01). duration: Each run [s],
+            in (0, 10] (default 0.6).
+        progress: Called with each :class:`hexkit.margin_study.MarginRun` as it finishes.
+
+    Raises:
+        UnknownOptionError, ParameterError: as :func:`verify_options`.
+    """
+    from .margin_study import check_boundary
+
+    o = verify_options(scheme, side, bisect_tol, duration)
     if hexapod is None:
         from .model import load
 
         hexapod = load()
-    checks = tuple(check_boundary(hexapod, scheme, side, 0.05, bisect_tol, duration=duration, progress=progress)
-                   for scheme in schemes for side in sides)
-    return MarginVerification(checks, duration, bisect_tol)
+    checks = tuple(check_boundary(hexapod, sc, sd, 0.05, o["bisect_tol"], duration=o["duration"], progress=progress)
+                   for sc in o["schemes"] for sd in o["sides"])
+    return MarginVerification(checks, o["duration"], o["bisect_tol"])

@@ -7,12 +7,8 @@ reported as unreachable (NaN in the CSV), never dropped. ``--robot NAME`` analys
 from example-robot-data instead (G = M^-1). ``--verify-margin`` simulates the closed loop just
 inside and just outside the predicted mass-scale boundaries and bisects the simulated ones.
 
-Spec syntax: ``--grid x=-0.6:0.6:41,y=-0.6:0.6:41,z=0.1`` (``DOF=MIN:MAX:POINTS`` per grid axis,
-``DOF=VALUE`` held fixed), ``--range yaw_deg=-30:30``. DOFs x, y, z in [m], roll, pitch, yaw in
-[rad], or roll_deg, pitch_deg, yaw_deg in [deg].
-
-The report is :class:`hexkit.condition_report.ConditionReport` (its module docstring explains the
-CSV columns); ``--json`` is its ``to_json()``.
+The spec syntax is :mod:`hexkit.pose_sets`'s; the report is
+:class:`hexkit.condition_report.ConditionReport` (whose docstring explains the CSV columns).
 """
 
 from __future__ import annotations
@@ -24,11 +20,14 @@ from ._io import check_outputs, cli_parameters, progress_bar, write_json, wrote
 
 
 def add_parser(sub) -> None:
-    paragraphs = __doc__.split("\n\n")
+    from .. import pose_sets  # light: its docstring is the spec syntax
+
+    def text(doc, i):
+        return " ".join(doc.split("\n\n")[i].replace("``", "").split())
+
     p = sub.add_parser("condition", help="conditioning of G and the INDI margin over the workspace",
-                       description="Conditioning of the control-effectiveness matrix G and the INDI "
-                                   "robustness margin over the workspace. " + " ".join(paragraphs[1].replace("``", "").split()),
-                       epilog=" ".join(paragraphs[2].replace("``", "").split()))
+                       description="Conditioning of the control-effectiveness matrix G and the INDI robustness margin "
+                                   "over the workspace. " + text(__doc__, 1), epilog=text(pose_sets.__doc__, 1))
     p.add_argument("--grid", action="append", metavar="SPEC", help="a grid slice, e.g. x=-0.6:0.6:41,y=-0.6:0.6:41,z=0.1 (repeatable)")
     p.add_argument("--random", type=int, metavar="N", help="N random poses (default 10000 when no --grid; "
                    "with --robot: N configurations, default 1000)")
@@ -52,21 +51,17 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-_VERIFY = {"--verify-scheme": ("verify_scheme", "both"), "--verify-side": ("verify_side", "both"),
-           "--verify-tol": ("verify_tol", 0.01), "--verify-duration": ("verify_duration", 0.6)}
-
-
 def run(args) -> int:
     from ..errors import ParameterError
     from ..validate import integer, name
 
     integer(args.seed, "--seed", minimum=0, maximum=2**63 - 1)
     check_outputs(("--json", args.json, "file"), ("--csv", args.csv, "file"), ("--plot", args.plot, "figure"))
-    given = [opt for opt, (attr, _) in _VERIFY.items() if getattr(args, attr) is not None]
+    verify = {"--verify-scheme": args.verify_scheme, "--verify-side": args.verify_side,
+              "--verify-tol": args.verify_tol, "--verify-duration": args.verify_duration}
+    given = [option for option, value in verify.items() if value is not None]
     if given and not args.verify_margin:
         raise ParameterError(given[0], "only applies together with --verify-margin")
-    for attr, default in _VERIFY.values():
-        setattr(args, attr, default if getattr(args, attr) is None else getattr(args, attr))
     if args.robot is None:
         report, status = _hexapod(args)
     else:
@@ -90,25 +85,22 @@ def run(args) -> int:
 
 
 def _hexapod(args):
+    from .. import margin_report as mr
     from ..condition_report import condition_report
-    from ..margin_report import format_run, verify_margins
     from ..pose_sets import pose_sets
-    from ..robustness import SCHEMES
 
     start = time.perf_counter()
+    checked = mr.verify_options(args.verify_scheme or "both", args.verify_side or "both", args.verify_tol,
+                                args.verify_duration) if args.verify_margin else None
     sets = pose_sets(args.grid, args.random, args.range, args.seed)
     total = 1 + sum(s.n_poses for s in sets)
     with progress_bar(total, "condition", "pose", not args.no_progress and total > 8192) as progress:
         report = condition_report(None, sets, args.nominal, args.mass_scale, args.scheme, progress=progress)
     print(report.format_text())
-    if not args.verify_margin:
+    if checked is None:
         return report, 0
-    print(f"\nmargin verification: scenario paper-setpoint (circle, set-point G_n, platform-only M_s, friction), "
-          f"{args.verify_duration:g} s runs, pulse response growth per sample")
-    both = {"verify_scheme": SCHEMES, "verify_side": ("lower", "upper")}
-    choice = {a: both[a] if getattr(args, a) == "both" else (getattr(args, a),) for a in both}
-    v = verify_margins(None, choice["verify_scheme"], choice["verify_side"], args.verify_tol, args.verify_duration,
-                       progress=lambda r: print(format_run(r), flush=True))
+    print("\n" + mr.describe(checked["duration"]))
+    v = mr.verify_margins(None, args.verify_scheme or "both", args.verify_side or "both", checked["bisect_tol"],
+                          checked["duration"], progress=lambda r: print(mr.format_run(r), flush=True))
     print("\n" + v.format_table())
-    report = dataclasses.replace(report, verification=v, wall_time_s=time.perf_counter() - start)
-    return report, 0 if v.confirmed else 1
+    return dataclasses.replace(report, verification=v, wall_time_s=time.perf_counter() - start), int(not v.confirmed)

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import sys
 
+from ._io import check_outputs, cli_parameters, provenance, write_json
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("cue", help="classical washout: aircraft specific force and rates -> platform reference")
@@ -34,29 +36,26 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from .. import load
-    from ..cueing import AircraftMotion, head_cues_from_result, commanded_head_cues, washout
+    from .. import cueing
     from ..errors import ParameterError
+    from ..model import load
     from ..scenarios import get_scenario
-    from ._io import check_output, write_json
+    from ..tables import stroke_table
 
-    for path, option in ((args.out, "--out"), (args.json, "--json"), (args.plot, "--plot"),
-                         (args.run_out, "--run-out")):
-        check_output(path, option)
+    check_outputs(("--out", args.out, "file"), ("--json", args.json, "file"), ("--plot", args.plot, "figure"),
+                  ("--run-out", args.run_out, "file"))
     if args.run_out is not None and not args.simulate:
         raise ParameterError("--run-out", "saves the simulated run; it needs --simulate")
     if args.scenario != "srs-nominal" and not args.simulate:
         raise ParameterError("--scenario", "only applies together with --simulate")
     scenario = get_scenario(args.scenario) if args.simulate else None
-    motion = AircraftMotion.from_csv(args.input, frame=args.frame)
+    motion = cueing.AircraftMotion.from_csv(args.input, frame=args.frame)
     if motion.t[0] > 0:
         raise ParameterError("--input", f"{args.input} starts at t = {motion.t[0]:g} s; it must cover t = 0")
     hexapod = load()
-    cue = washout(motion, hexapod)
-    summary = {"input": str(args.input), "frame": args.frame, **cue.summary()}
-    print(f"{'leg':>3} {'min L [m]':>9} {'max L [m]':>9} {'stroke use [%]':>14}")
-    for i in range(6):
-        print(f"{i:>3} {cue.lengths[:, i].min():>9.4f} {cue.lengths[:, i].max():>9.4f} {100 * cue.stroke_use[i]:>14.1f}")
+    cue = cueing.washout(motion, hexapod)
+    summary = {"input": str(args.input), "frame": args.frame, **cue.summary(), **provenance(cli_parameters(args))}
+    print(stroke_table(cue))
     if not cue.within_stroke:
         if args.json:
             write_json(args.json, summary)
@@ -65,28 +64,23 @@ def run(args) -> int:
     print(f"wrote {args.out}: {cue.t.size} samples, {cue.t[-1] - cue.t[0]:g} s, within the stroke "
           f"(max use {100 * cue.stroke_use.max():.1f} % on leg {int(cue.stroke_use.argmax())})")
     result = None
-    code = 0
     if args.simulate:
         sim = scenario.replace(trajectory=cue.pose_series(), duration=float(cue.t[-1]))
         result = sim.simulation(hexapod).run(sim.duration)
-        s = result.summary()
-        summary["simulation"] = s
+        summary["simulation"] = s = result.summary()
         print(f"{scenario.name}: max |leg error| {1e3 * s['max_abs_leg_error_m']:.4f} mm, "
               f"rms {1e3 * s['rms_leg_error_m']:.4f} mm" + (" (DIVERGED)" if result.diverged else ""))
         if result.diverged:
             print(f"hexkit cue: {result.message}", file=sys.stderr)
-            code = 1
         if args.run_out:
-            from ..cueing import cue_extras
-
-            result.extras.update(cue_extras(motion, result))
+            result.extras.update(cueing.cue_extras(motion, result))
             result.save(args.run_out)
     if args.json:
         write_json(args.json, summary)
     if args.plot:
         from ..motion_plots import plot_cues
 
-        delivered = head_cues_from_result(result) if result is not None else None
-        plot_cues(motion, commanded_head_cues(cue, hexapod), args.plot, delivered=delivered, cue=cue,
+        delivered = cueing.head_cues_from_result(result) if result is not None else None
+        plot_cues(motion, cueing.commanded_head_cues(cue, hexapod), args.plot, delivered=delivered, cue=cue,
                   label=scenario.name if scenario else "")
-    return code
+    return 1 if result is not None and result.diverged else 0

@@ -1,12 +1,7 @@
 """``hexkit paper [--outdir DIR] [--json FILE] [--duration S] [--scenarios NAME ...] [--workers N]``:
-reproduce the paper.
-
-Runs every paper scenario (Figs. 4-7) and the NDI / PID baselines on the ideal loop and on the
-SRS-like loop (:mod:`hexkit.loops`), plus ``realistic-sync`` beyond the paper, on local processes;
-prints a table with both loops and a reading of each, and writes into DIR: Fig. 4 (leg lengths)
-and Figs. 5-7 (per-leg errors, both loops, the same axes) in the paper's form, a summary bar
-chart, one tracking figure and ``.npz`` per run, and ``summary.json`` (the manifest, written
-last; :mod:`hexkit.paper`). The progress bar counts simulated seconds over all runs.
+every paper scenario (Figs. 4-7) and the NDI / PID baselines on the ideal and the SRS-like loop,
+plus ``realistic-sync``; a table with a reading of each run, and the figures, one ``.npz`` per run
+and the ``summary.json`` manifest in DIR (:mod:`hexkit.paper`). The bar counts simulated seconds.
 """
 
 from __future__ import annotations

@@ -1,17 +1,15 @@
-"""``hexkit scenarios``: list the named simulation presets."""
+"""``hexkit scenarios``: list the named simulation presets (light: no Pinocchio or numba)."""
 
 from __future__ import annotations
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("scenarios", help="list the named simulation scenarios")
-    p.set_defaults(run=run)
+    sub.add_parser("scenarios", help="list the named simulation scenarios").set_defaults(run=run)
 
 
 def run(args) -> int:
     from ..scenarios import SCENARIOS
 
-    width = max(len(n) for n in SCENARIOS)
-    for name, s in SCENARIOS.items():
-        print(f"{name:<{width}}  {s.description}")
+    width = max(map(len, SCENARIOS))
+    print("\n".join(f"{name:<{width}}  {s.description}" for name, s in SCENARIOS.items()))
     return 0

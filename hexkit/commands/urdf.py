@@ -13,12 +13,10 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from ..urdf import generate_urdf, write_urdf
+    from ._io import check_outputs, wrote
 
-    if args.out is not None:
-        from ._io import check_output
-
-        path = write_urdf(check_output(args.out, "--out"))  # checked, then written atomically
-        print(f"wrote {path}", file=sys.stderr)
-    else:
+    if args.out is None:
         sys.stdout.write(generate_urdf())
+    else:
+        wrote(write_urdf(check_outputs(("--out", args.out, "file"))["--out"]))  # checked, then written atomically
     return 0

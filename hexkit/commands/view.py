@@ -1,10 +1,5 @@
-"""``hexkit view [--urdf FILE] [--host H] [--port P] [--scenario NAME] [--replay FILE.npz]
-[--paused] [--save-dir DIR] [--display-hz HZ] [--max-seconds S]``: the live browser viewer (viser), or the
-replay of a saved run.
-
-The application lives in :mod:`hexkit.viewer.app` (so it works from a non-editable install);
-``apps/viewer.py`` calls the same code.
-"""
+"""``hexkit view``: the live browser viewer (viser), or the replay of a saved run; the
+application is :mod:`hexkit.viewer.app` (``apps/viewer.py`` calls the same code)."""
 
 from __future__ import annotations
 
