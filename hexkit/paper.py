@@ -234,7 +234,7 @@ def reproduce_paper(duration: float = 10.0, scenarios: Sequence[str] | None = No
 
 # Paper figure -> the ideal scenario whose pair it shows.
 _FIGURES = (("fig5", "paper-nominal", "Fig. 5: nominal INDI, G from the state"),
-            ("fig6", "paper-setpoint", "Fig. 6: INDI, set-point G, simplified M_s (Eq. 24)"),
+            ("fig6", "paper-setpoint", "Fig. 6: INDI, set-point G, simplified $M_s$ (Eq. 24)"),
             ("fig7", "paper-mass50", "Fig. 7: as Fig. 6 with a 50 % platform-mass mismatch"))
 
 

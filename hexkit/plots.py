@@ -90,7 +90,7 @@ def plot_comparison(results: Sequence, path: str | Path, bound_mm: float = 2.0) 
     runs = [r for r in results if r.steps]
     keys = list(dict.fromkeys(_twin_key(r.scenario) for r in runs))
     colors = dict(zip(keys, plt.cm.tab10(np.arange(len(keys)) % 10)))
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), sharey=True, constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.6), sharey=True, constrained_layout=True)
     low = []
     for r in runs:
         e = 1e3 * np.abs(r.error).max(axis=1)
@@ -106,8 +106,8 @@ def plot_comparison(results: Sequence, path: str | Path, bound_mm: float = 2.0) 
         ax.set_title(name, fontsize=10)
         ax.set_xlabel("time $t$ [s]")
         ax.grid(alpha=0.3, which="both")
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7, ncol=2, loc="lower right")
+        if ax.get_legend_handles_labels()[0]:  # below the axes: the curves fill the plot from top to bottom
+            ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.14), frameon=False)
     axes[0].set_ylabel(f"max over legs $|{_ERR[1:-1]}|$ [mm]")
     _title(fig, "Tracking error of every run of hexkit paper: max over the six legs at each sample")
     return _save(plt, fig, path)

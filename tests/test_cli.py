@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+import hexkit
 from hexkit.cli import main
 from hexkit.scenarios import SCENARIOS
 
@@ -27,6 +28,11 @@ def test_simulate_writes_json_npz_and_plot(tmp_path, capsys):
     assert rc == 0
     summary = json.loads(j.read_text())
     assert summary["scenario"] == "paper-setpoint" and summary["steps"] == 100 and not summary["diverged"]
+    # Provenance: the version, the command line and the run's meta (the .npz meta's content).
+    assert summary["hexkit_version"] == hexkit.__version__
+    params = summary["parameters"]
+    assert params["command"] == "simulate" and params["duration"] == 0.1
+    assert params["run_meta"]["scenario"] == "paper-setpoint"
     with np.load(o) as z:
         assert z["L"].shape == (100, 6)
     assert p.stat().st_size > 10_000
@@ -132,6 +138,8 @@ def test_paper_writes_table_figures_and_json(tmp_path, capsys):
                  "comparison"):
         assert (out / f"{name}.png").is_file(), name
     assert json.loads((out / "summary.json").read_text()) == obj
+    assert obj["hexkit_version"] == hexkit.__version__
+    assert obj["parameters"]["command"] == "paper" and obj["parameters"]["duration_s"] == 0.05
 
 
 def test_csv_reference_shorter_than_duration_exits_2(tmp_path, capsys):

@@ -43,6 +43,10 @@ def test_json_follows_design_contract(small_run):
     assert set(data["margin"]["nominals"]) == {"setpoint-full", "setpoint-platform", "neutral-full", "neutral-platform"}
     assert [s["n_poses"] for s in data["sets"]] == [25, 200]
     assert set(data["reach_m_rad"]) == {"x", "y", "z", "roll", "pitch", "yaw"}
+    # Added keys (issue 12): the version and the run's parameters, the options and the resolved sets.
+    assert data["hexkit_version"] and data["parameters"]["command"] == "condition"
+    rand = data["parameters"]["sets"][1]["random"]
+    assert rand["n"] == 200 and rand["seed"] == 0 and rand["ranges"]["yaw"] == [-0.3, 0.3]  # the default range
 
 
 def test_csv_has_one_row_per_pose(small_run):
