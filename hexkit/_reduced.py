@@ -31,7 +31,7 @@ import numpy as np
 
 from ._kernels import _rotation, joint_forces, njit, spd_solve, tree_map
 
-__all__ = ["JOINT_CODES", "JointTable", "closure_gap", "pack", "packed_eval", "reduced_derivative"]
+__all__ = ["JOINT_CODES", "JointTable", "closure_gap", "effectiveness_of", "pack", "packed_eval", "reduced_derivative"]
 
 # Joint type codes of the kernel's joint table.
 JOINT_CODES = {"revolute": 0, "prismatic": 1, "freeflyer": 2}
@@ -96,27 +96,11 @@ def _placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm):
 
 
 @njit(cache=True)
-def _reduced_solve(x, forces, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v,
-                   u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v, friction,
-                   parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity,
-                   q, v, T, cb, ddq, Mred, xdd, Rm, pm, V, A, F, Jc):
-    """Shared body of the kernels: fills q, v, T, cb, Mred, xdd and ddq; False if T^T M T is
-    not positive definite."""
-    nv = v.shape[0]
+def _reduced_mass(parent, jtype, axis, iv, mass, lever, inertia, Rm, pm, T, Jc, Mred):
+    """The reduced mass matrix T^T M_tree T (6, 6) into ``Mred``: the sum over bodies of
+    J_b^T I_b J_b, J_b (the columns of ``Jc``) the body's spatial velocity per unit platform
+    twist, from the joint placements Rm, pm of :func:`_placements` and the velocity map T."""
     nj = parent.shape[0]
-    tree_map(x, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v,
-             q, T, cb)
-    for r in range(nv):
-        s = 0.0
-        for j in range(6):
-            s += T[r, j] * x[7 + j]
-        v[r] = s
-    _placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm)
-    tau = np.empty(nv)
-    joint_forces(v, forces, act_v, gimbal_v, friction, tau)
-    b = np.empty(nv)
-    _rnea_fast(parent, jtype, axis, iv, mass, lever, inertia, Rm, pm, v, cb, gravity, V, A, F, b)
-    # Reduced mass matrix: sum over bodies of J^T I J, J the body velocity per unit twist.
     for i in range(6):
         for j in range(6):
             Mred[i, j] = 0.0
@@ -162,6 +146,29 @@ def _reduced_solve(x, forces, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, 
     for k in range(6):
         for i in range(k):
             Mred[k, i] = Mred[i, k]
+
+
+@njit(cache=True)
+def _reduced_solve(x, forces, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v,
+                   u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v, friction,
+                   parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity,
+                   q, v, T, cb, ddq, Mred, xdd, Rm, pm, V, A, F, Jc):
+    """Shared body of the kernels: fills q, v, T, cb, Mred, xdd and ddq; False if T^T M T is
+    not positive definite."""
+    nv = v.shape[0]
+    tree_map(x, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v,
+             q, T, cb)
+    for r in range(nv):
+        s = 0.0
+        for j in range(6):
+            s += T[r, j] * x[7 + j]
+        v[r] = s
+    _placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm)
+    tau = np.empty(nv)
+    joint_forces(v, forces, act_v, gimbal_v, friction, tau)
+    b = np.empty(nv)
+    _rnea_fast(parent, jtype, axis, iv, mass, lever, inertia, Rm, pm, v, cb, gravity, V, A, F, b)
+    _reduced_mass(parent, jtype, axis, iv, mass, lever, inertia, Rm, pm, T, Jc, Mred)
     rhs = np.empty(6)
     for j in range(6):
         s = 0.0
@@ -501,6 +508,25 @@ def _unpack(ints, floats):
 
 
 @njit(cache=True)
+def effectiveness_of(T, Mred, act_v, G):
+    """G = T_a (T^T M T)^-1 T_a^T (6, 6) into ``G`` (not symmetrised), T_a the actuator rows of
+    the velocity map T (= H^T); False if T^T M T is not positive definite."""
+    col = np.empty(6)
+    rhs = np.empty(6)
+    for j in range(6):
+        for r in range(6):
+            rhs[r] = T[act_v[j], r]
+        if not spd_solve(Mred, rhs, col):
+            return False
+        for i in range(6):
+            s = 0.0
+            for r in range(6):
+                s += T[act_v[i], r] * col[r]
+            G[i, j] = s
+    return True
+
+
+@njit(cache=True)
 def packed_eval(ints, floats, x, F0, Fm, F1, dt, mode, out, T_out, M_out, ddq_out, aux, q, v):
     """One compiled call: ``mode`` 0 evaluates the state derivative at ``x`` for forces ``F0``
     into ``out`` (13,); mode 1 takes an RK4 step of ``dt`` with forces F0 / Fm / F1 into ``out``.
@@ -529,18 +555,7 @@ def packed_eval(ints, floats, x, F0, Fm, F1, dt, mode, out, T_out, M_out, ddq_ou
                                 out)
         if not ok:
             return 1
-        # G = T_a (T^T M T)^-1 T_a^T, T_a the actuator rows of T (= H^T)
-        col = np.empty(6)
-        rhs = np.empty(6)
-        for j in range(6):
-            for r in range(6):
-                rhs[r] = T_out[act_v[j], r]
-            spd_solve(M_out, rhs, col)
-            for i in range(6):
-                s = 0.0
-                for r in range(6):
-                    s += T_out[act_v[i], r] * col[r]
-                aux[6 * i + j] = s
+        effectiveness_of(T_out, M_out, act_v, aux[:36].reshape((6, 6)))
         aux[36] = closure_gap(parent, Rm, pm, cj1, cp1, cj2, cp2)
         return 0
     code = reduced_rk4(x, F0, Fm, F1, dt, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q,

@@ -256,6 +256,9 @@ class Simulation:
             ``pin.constraintDynamics`` every this many samples (0: never; default 1000, once per
             simulated second at 1 kHz); a relative disagreement above ``verify_tol`` stops the run.
         verify_tol: That tolerance (relative to the largest derivative component).
+        engine: How :meth:`run` steps: "auto" (the compiled loop of :mod:`hexkit.engine` when
+            the set-up allows it, else the Python loop), "compiled" (refuse a set-up it cannot
+            run) or "python" (:meth:`step` per sample). :meth:`step` is always the Python loop.
     """
 
     def __init__(self, hexapod: HexapodModel, controller: Controller, trajectory: Trajectory,
@@ -264,7 +267,7 @@ class Simulation:
                  name: str = "custom", meta: dict | None = None, actuator: ActuatorParams | None = None,
                  substeps: int = 1, start: str = "reference", trim_hexapod: HexapodModel | None = None,
                  force_limit=None, velocity_limit=None, plant: str = "kernel", verify_every: int = 1000,
-                 verify_tol: float = 1e-9):
+                 verify_tol: float = 1e-9, engine: str = "auto"):
         if not (np.isfinite(rate_hz) and rate_hz > 0):
             raise ParameterError("rate_hz", f"must be finite and > 0, got {rate_hz!r}")
         if isinstance(substeps, bool) or not (isinstance(substeps, int) and substeps >= 1):
@@ -292,6 +295,11 @@ class Simulation:
         self.start, self.trim_hexapod = start, trim_hexapod or hexapod
         self.force_limit = _limit(force_limit, "force_limit")
         self.velocity_limit = _limit(velocity_limit, "velocity_limit")
+        from .engine import ENGINES
+
+        if engine not in ENGINES:
+            raise UnknownOptionError("engine", engine, ENGINES)
+        self.engine = engine
         self.reset()
 
     def reset(self) -> None:
@@ -483,6 +491,19 @@ class Simulation:
         log["closure_residual"][i] = self.hexapod.closure_residuals(self.plant.workspace, q).max()
         return 1
 
+    def _compiled_loop(self):
+        """The compiled loop for :meth:`run` (None: the Python loop), per ``engine``."""
+        if self.engine == "python":
+            return None
+        from .engine import CompiledLoop, unsupported
+
+        why = unsupported(self)
+        if why is None:
+            return CompiledLoop(self)
+        if self.engine == "compiled":
+            raise ParameterError("engine", f"the compiled loop cannot run this simulation: {why}")
+        return None
+
     def run(self, duration: float, progress: bool = False, raise_on_divergence: bool = False) -> SimResult:
         """Run ``duration`` [s] from the current state; checks the whole reference against the
         stroke before the first step.
@@ -510,8 +531,14 @@ class Simulation:
 
             bar = tqdm(total=n, desc=self.name, unit="step", leave=False, mininterval=0.5, disable=None)
         diverged, message, done = False, "", 0
+        compiled = self._compiled_loop()
         start = time.perf_counter()
-        for i in range(n):
+        if compiled is not None:
+            done, message = compiled.run(ref, log, n, bar)
+            diverged = bool(message)
+            if diverged and done < n:
+                done += self._log_final_row(log, done, self.x, ref, times[done])
+        for i in range(n if compiled is None else 0):
             x = self.x
             try:
                 s = self.step(ReferenceSample(times[i], ref.L[i], ref.Ld[i], ref.Ldd[i], Pose(ref.position[i], ref.rotation[i])))
@@ -537,6 +564,7 @@ class Simulation:
         if self.substeps != 1:
             meta["plant_substeps"] = self.substeps
         meta["plant"] = self.plant_name
+        meta["engine"] = "python" if compiled is None else "compiled"
         F_cmd = None if self.actuator is None else log["F_cmd"][:done]
         saturation = {"force_limit_N": None if self.force_limit is None else float(self.force_limit.min()),
                       "force_saturated_samples": self.n_force_saturated,

@@ -1,0 +1,107 @@
+"""The compiled closed loop (hexkit.engine, hexkit._loop) against the Python loop
+(Simulation.step per sample), the independent route: the same scenario run both ways.
+
+Tolerances: leg lengths and rates agree to 1e-10 m (1e-10 m/s); forces to 1e-6 relative. The
+two loops round differently in a few places (the quaternion of G_n's pose, numpy's LU against a
+compiled one), and the second difference of the sampled lengths multiplies a 1e-16 m rounding
+difference by 1/dt^2 = 1e6, so forces drift apart at that level over a run (measured: at most
+1e-7 relative over 1 s, 0 to 1e-11 for most scenarios; rates 1e-12 m/s after 0.3 s); a real
+difference in the loop (a wrong
+sign, a missing term, a sample of misalignment) shows at 1e-3 relative or more.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hexkit.actuators import ActuatorParams
+from hexkit.errors import ParameterError, UnknownOptionError
+from hexkit.scenarios import get_scenario
+from hexkit.sensors import SensorParams
+from hexkit.simulation import Simulation
+
+
+def _pair(hexapod, scenario, duration=0.3):
+    out = []
+    for engine in ("python", "compiled"):
+        sim = scenario.simulation(hexapod)
+        sim.engine = engine
+        out.append((sim, sim.run(duration)))
+    assert out[1][1].meta["engine"] == "compiled"
+    return out
+
+
+def _agree(a, b):
+    assert a.steps == b.steps and a.diverged == b.diverged
+    assert a.message == b.message
+    np.testing.assert_allclose(b.L, a.L, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(b.Ldot, a.Ldot, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(b.platform_position, a.platform_position, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(b.platform_quat_xyzw, a.platform_quat_xyzw, rtol=0, atol=1e-10)
+    scale = np.abs(a.F).max()
+    np.testing.assert_allclose(b.F, a.F, rtol=0, atol=1e-6 * scale)
+    if a.F_cmd is not None:
+        np.testing.assert_allclose(b.F_cmd, a.F_cmd, rtol=0, atol=1e-6 * scale)
+    assert np.all(b.closure_residual < 1e-12)
+    for k in ("force_saturated_samples", "velocity_limited_samples", "plant_checks"):
+        assert a.saturation.get(k) == b.saturation.get(k), k
+
+
+# Scenarios that cover every compiled branch: INDI (state / set-point G, full model, mass
+# mismatch, F_0 aligned over the delay, lag model, filter), NDI, PID, the hydraulic plant,
+# noise, resolution, delay and the actuator limits (srs-*), the lag plant (realistic-*).
+COVER = ["paper-nominal", "paper-setpoint", "paper-mass50", "ndi-mass50", "pid-nominal", "srs-nominal",
+         "srs-ndi-nominal", "srs-pid-nominal", "realistic-sync", "realistic-stale-f0", "realistic-model-15hz"]
+
+
+@pytest.mark.parametrize("name", COVER)
+def test_compiled_loop_matches_python_loop(hexapod, name):
+    (_, a), (_, b) = _pair(hexapod, get_scenario(name))
+    assert a.meta["engine"] == "python" and b.meta["engine"] == "compiled"
+    _agree(a, b)
+
+
+@pytest.mark.parametrize("changes", [
+    {"g_source": "neutral"},
+    {"g_model": "platform", "g_source": "setpoint"},
+    {"sensor": SensorParams(acceleration="true", accel_filter_hz=40.0)},
+    {"actuator": ActuatorParams(bandwidth_hz=20.0, rate_limit_N_per_s=2e5, force_limit_N=2e4), "plant_substeps": 2},
+    {"f0_timing": "last"},
+], ids=["neutral-G", "platform-G", "true-acceleration-filtered", "rate-limited-lag-substeps", "f0-last"])
+def test_compiled_loop_matches_python_loop_options(hexapod, changes):
+    (_, a), (_, b) = _pair(hexapod, get_scenario("paper-mass50").replace(**changes))
+    _agree(a, b)
+
+
+def test_divergence_stops_both_loops_at_the_same_sample(hexapod):
+    # realistic-unsync diverges at 87 ms (issue 9's synchronisation study)
+    (_, a), (_, b) = _pair(hexapod, get_scenario("realistic-unsync"))
+    assert a.diverged and "diverged at t = 0.0870 s" in b.message
+    _agree(a, b)
+
+
+def test_a_compiled_run_can_go_on_sample_by_sample(hexapod):
+    """The component states written back after a compiled run (sensor history and filter,
+    INDI's F_0 history, interval forces and filter, the plant actuator) are those the Python
+    loop would have: stepping on after a compiled run gives the Python loop's samples."""
+    s = get_scenario("realistic-sync")
+    runs = []
+    for engine in ("python", "compiled"):
+        sim = s.simulation(hexapod)
+        sim.engine = engine
+        sim.run(0.2)
+        runs.append(np.array([sim.step().F_cmd for _ in range(20)]))
+    np.testing.assert_allclose(runs[1], runs[0], rtol=0, atol=1e-6 * np.abs(runs[0]).max())
+
+
+def test_engine_option_is_checked(hexapod):
+    s = get_scenario("paper-nominal")
+    with pytest.raises(UnknownOptionError, match="engine"):
+        Simulation(hexapod, s.simulation(hexapod).controller, s.trajectory, engine="numba")
+    sim = s.replace(plant="pinocchio").simulation(hexapod)
+    sim.engine = "compiled"
+    with pytest.raises(ParameterError, match="pinocchio"):
+        sim.run(0.01)
+    sim.engine = "auto"  # falls back to the Python loop
+    assert sim.run(0.005).meta["engine"] == "python"
