@@ -406,7 +406,13 @@ def timings(hexapod, duration: float = 10.0) -> dict:
     n_ctrl = int(round(duration * 1000))
     sc = get_scenario("paper-nominal")
     sc.simulation(hexapod).run(0.05)  # compile / warm up
-    loop_hk = min(sc.simulation(hexapod).run(duration).wall_time for _ in range(3)) / n_ctrl
+    loop_hk = min(sc.simulation(hexapod).run(duration).wall_time for _ in range(3)) / n_ctrl  # compiled loop
+
+    def python_loop():
+        sim = sc.simulation(hexapod)
+        sim.engine = "python"
+        return sim.run(duration).wall_time
+    loop_py = min(python_loop() for _ in range(3)) / n_ctrl
     n = 2000
     step_k, step_p = plant_steps(hexapod, "kernel", n), plant_steps(hexapod, "pinocchio", n)
     bare4 = _best(lambda: bare_calls(hexapod, 4 * n)) / n
@@ -447,7 +453,7 @@ def timings(hexapod, duration: float = 10.0) -> dict:
     step_mj = min(bare() for _ in range(3)) / n_ctrl
     loop_mj = min(pd() for _ in range(3)) / n_ctrl
     pd_err = float(np.abs(mh.legs()[0] - ref.L[n_ctrl]).max())
-    return dict(loop_hk=loop_hk, loop_hk_pd=loop_hk_pd, step_k=step_k, step_p=step_p, bare4=bare4, step_mj=step_mj, loop_mj=loop_mj,
+    return dict(loop_hk=loop_hk, loop_py=loop_py, loop_hk_pd=loop_hk_pd, step_k=step_k, step_p=step_p, bare4=bare4, step_mj=step_mj, loop_mj=loop_mj,
                 pd_err=pd_err, duration=duration, gap=mh.gap())
 
 
@@ -456,7 +462,8 @@ def print_timings(t: dict) -> None:
     rt = lambda x: f"{1e-3 / x:7.2f}x"  # noqa: E731
     print(f"Per 1 kHz control step, {t['duration']:g} s simulated, best of 3 (same run):")
     print(f"  {'':<44} {'time':>11} {'real-time':>9}")
-    print(f"  (a) hexkit closed loop, paper-nominal, kernel  {us(t['loop_hk'])} {rt(t['loop_hk'])}")
+    print(f"  (a) hexkit closed loop, paper-nominal, compiled {us(t['loop_hk'])} {rt(t['loop_hk'])}")
+    print(f"  (a') the same, Python loop (kernel plant)       {us(t['loop_py'])} {rt(t['loop_py'])}")
     print(f"  (b) hexkit RK4 plant step, kernel              {us(t['step_k'])} {rt(t['step_k'])}")
     print(f"  (c) hexkit RK4 plant step, Pinocchio           {us(t['step_p'])} {rt(t['step_p'])}")
     print(f"  (d) 4 bare pin.constraintDynamics              {us(t['bare4'])} {rt(t['bare4'])}")
@@ -465,6 +472,8 @@ def print_timings(t: dict) -> None:
     print(f"  (g) hexkit kernel plant + the same PD loop     {us(t['loop_hk_pd'])} {rt(t['loop_hk_pd'])}")
     print("  ratios:")
     print(f"    hexkit loop / MuJoCo loop            (a)/(f) {t['loop_hk'] / t['loop_mj']:6.2f}")
+    print(f"    hexkit loop / MuJoCo step alone      (a)/(e) {t['loop_hk'] / t['step_mj']:6.2f}")
+    print(f"    Python loop / compiled loop         (a')/(a) {t['loop_py'] / t['loop_hk']:6.2f}")
     print(f"    same PD loop, hexkit / MuJoCo        (g)/(f) {t['loop_hk_pd'] / t['loop_mj']:6.2f}")
     print(f"    hexkit kernel step / MuJoCo step     (b)/(e) {t['step_k'] / t['step_mj']:6.2f}")
     print(f"    Pinocchio RK4 step / MuJoCo step     (c)/(e) {t['step_p'] / t['step_mj']:6.2f}")

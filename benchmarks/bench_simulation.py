@@ -1,8 +1,8 @@
 """Closed-loop simulation cost: run on demand, ``python benchmarks/bench_simulation.py``.
 
 Prints, in one run (times per 1 kHz control step, best of 3):
-- the closed loop of ``paper-nominal`` on the compiled kernel plant and on the Pinocchio plant,
-  and its real-time factor;
+- the closed loop of ``paper-nominal``: the compiled loop (:mod:`hexkit.engine`), the Python
+  loop on the kernel plant and the Python loop on the Pinocchio plant, with real-time factors;
 - one RK4 plant step alone on each plant, and four bare ``pin.constraintDynamics`` calls at a
   fixed state (what one Pinocchio RK4 step cannot go below), with the ratios;
 - controller compute time per step for INDI-simplified (set-point G, platform-only M_s),
@@ -82,22 +82,30 @@ def main(duration: float = 10.0) -> None:
     hexapod = hk.load()
     sc = get_scenario("paper-nominal")
     loop = {}
-    for plant in ("kernel", "pinocchio"):
+    for key, plant, engine in (("kernel", "kernel", "compiled"), ("python", "kernel", "python"),
+                               ("pinocchio", "pinocchio", "python")):
         s = sc.replace(plant=plant)
-        s.simulation(hexapod).run(0.05)  # compile / warm up
-        loop[plant] = min(s.simulation(hexapod).run(duration).wall_time for _ in range(3)) / (duration * 1000)
+
+        def run(d):
+            sim = s.simulation(hexapod)
+            sim.engine = engine
+            return sim.run(d).wall_time
+        run(0.05)  # compile / warm up
+        loop[key] = min(run(duration) for _ in range(3)) / (duration * 1000)
     n = 2000
     step_k, step_p = plant_steps(hexapod, "kernel", n), plant_steps(hexapod, "pinocchio", n)
     bare4 = _best(lambda: bare_calls(hexapod, 4 * n)) / n
     us = lambda x: f"{x * 1e6:8.1f} us"  # noqa: E731
     print(f"paper-nominal, {duration:g} s at 1000 Hz, per control step (best of 3):")
-    print(f"  closed loop, kernel plant    {us(loop['kernel'])}   real-time factor {1e-3 / loop['kernel']:6.2f}x")
-    print(f"  closed loop, Pinocchio plant {us(loop['pinocchio'])}   real-time factor {1e-3 / loop['pinocchio']:6.2f}x")
+    print(f"  compiled loop, kernel plant  {us(loop['kernel'])}   real-time factor {1e-3 / loop['kernel']:6.2f}x")
+    print(f"  Python loop, kernel plant    {us(loop['python'])}   real-time factor {1e-3 / loop['python']:6.2f}x")
+    print(f"  Python loop, Pinocchio plant {us(loop['pinocchio'])}   real-time factor {1e-3 / loop['pinocchio']:6.2f}x")
     print(f"  RK4 plant step, kernel       {us(step_k)}   {step_k / bare4:5.2f}x four bare constraintDynamics calls")
     print(f"  RK4 plant step, Pinocchio    {us(step_p)}   {step_p / bare4:5.2f}x four bare constraintDynamics calls")
     print(f"  4 bare constraintDynamics    {us(bare4)}")
-    print(f"  loop / kernel plant step     {loop['kernel'] / step_k:8.2f}x   (the rest is the Python loop: "
-          "reference lookup, sensor, controller, logging)")
+    print(f"  compiled loop / plant step   {loop['kernel'] / step_k:8.2f}x   (the rest: sensor, controller with its G_n, "
+          "checks, logging)")
+    print(f"  Python loop / compiled loop  {loop['python'] / loop['kernel']:8.2f}x")
     print("controller compute per step (median of 3):")
     base = None
     for name, label in (("paper-setpoint", "INDI simplified (set-point G, M_s)"),

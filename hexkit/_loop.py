@@ -236,13 +236,10 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, G_fixed, mp, stroke, f_
     u = np.empty(6)
     applied = np.empty(6)
     R = np.empty((3, 3))
-    Mp = np.empty((6, 6))
-    col = np.empty(6)
     zk = np.empty((4, 12))
     zs = np.empty(12)
     xk = np.empty((4, 13))
     iv_new = np.empty((4, 6))
-    Rn = np.empty((3, 3))
     tmp6 = np.empty(6)
 
     dt = cf[CF_DT]

@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable, NamedTuple
+from typing import Callable, NamedTuple, Protocol
 
 import numpy as np
 
@@ -58,9 +58,11 @@ from .errors import ParameterError, UnknownOptionError
 
 __all__ = [
     "ACTUATOR_MODELS",
+    "Actuator",
     "ActuatorParams",
     "HydraulicActuator",
     "HydraulicParams",
+    "IdealActuator",
     "IntervalForces",
     "LagActuator",
     "make_actuator",
@@ -289,6 +291,22 @@ class LagActuator:
         self.force = np.asarray(out.end, dtype=float).copy()
         return out
 
+    def drive(self, plant, x: np.ndarray, command: np.ndarray, t: float, dt: float,
+              substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """The :class:`Actuator` step: the lag's force depends on time only, so each RK4 step
+        of the plant gets its stage values (``plant.step_profile`` when the plant has it)."""
+        profile = self.profile(command)
+        fast = getattr(plant, "step_profile", None)
+        h = dt / substeps
+        for i in range(substeps):
+            s0 = i * h
+            if fast is not None:
+                x = fast(x, profile(s0), profile(s0 + 0.5 * h), profile(s0 + h), h, t + s0)
+            else:
+                x = plant.step(x, lambda ts, _x: profile(ts - t), h, t + s0)
+        iv = self.advance(command, dt)
+        return x, 0.5 * (iv.rising + iv.falling)
+
 
 class HydraulicActuator:
     """The servo-hydraulic model of the module docstring; state z = [x_v (6), P_L (6)].
@@ -364,9 +382,72 @@ class HydraulicActuator:
         dz[n:] = self.c_p * (Q - h.piston_area_m2 * leg_rates - h.leakage_m3_per_s_Pa * P_L)
         return dz
 
+    def drive(self, plant, x: np.ndarray, command: np.ndarray, t: float, dt: float,
+              substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """The :class:`Actuator` step: plant and actuator integrated together
+        (:func:`rk4_coupled`), the leg rates from the plant at each stage.
 
-def make_actuator(params: ActuatorParams, n: int = 6) -> LagActuator | HydraulicActuator:
-    """The propagator of ``params``."""
+        Raises:
+            HexkitError: the plant or actuator state became non-finite.
+        """
+        from .errors import HexkitError
+
+        u = self.clip_command(command)
+        z = self.z
+        h = dt / substeps
+        mean = np.zeros(6)
+
+        def leg_rates(xs):
+            return plant.leg_state(np.asarray(xs, dtype=float))[1].copy()
+        for _ in range(substeps):
+            x, z, m = rk4_coupled(lambda xs, zs: plant.derivative(xs, self.force_of(zs)),
+                                  lambda xs, zs: self.derivative(zs, u, leg_rates(xs)), x, z, h, mean_of=self.force_of)
+            mean += m / substeps
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
+            raise HexkitError(f"plant or actuator state became non-finite at t = {t + dt:.4f} s")
+        self.z = z
+        return x, mean
+
+
+class Actuator(Protocol):
+    """What the simulation needs of an actuator: ``reset``, the applied ``force`` and ``drive``."""
+
+    force: np.ndarray
+
+    def reset(self, force: np.ndarray, leg_rates: np.ndarray | None = None) -> None:
+        """Start holding ``force`` (6,) [N] with the legs moving at ``leg_rates`` [m/s]."""
+        ...
+
+    def drive(self, plant, x: np.ndarray, command: np.ndarray, t: float, dt: float,
+              substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """Hold ``command`` (6,) [N] from time ``t`` for ``dt`` [s] on ``plant`` from state
+        ``x`` (``substeps`` RK4 steps); moves the actuator's state and returns the plant state
+        after it and the mean applied force over the period (6,) [N]."""
+        ...
+
+
+class IdealActuator:
+    """Ideal force generators (the paper): the applied force is the command."""
+
+    def __init__(self, n: int = 6):
+        self.force = np.zeros(n)
+
+    def reset(self, force: np.ndarray, leg_rates: np.ndarray | None = None) -> None:
+        self.force = np.asarray(force, dtype=float).copy()
+
+    def drive(self, plant, x: np.ndarray, command: np.ndarray, t: float, dt: float,
+              substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        h = dt / substeps
+        for i in range(substeps):
+            x = plant.step(x, command, h, t + i * h)
+        self.force = np.asarray(command, dtype=float).copy()
+        return x, command
+
+
+def make_actuator(params: ActuatorParams | None, n: int = 6) -> Actuator:
+    """The propagator of ``params`` (None: :class:`IdealActuator`)."""
+    if params is None:
+        return IdealActuator(n)
     if params.model == "hydraulic":
         return HydraulicActuator(params, n)
     return LagActuator(params, n)

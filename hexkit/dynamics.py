@@ -177,28 +177,35 @@ class ConstrainedDynamics:
         return float(kin), float(pot)
 
 
-_ANNOUNCED = False
+_ANNOUNCED: set[str] = set()
 
 
-def _announce_compilation() -> None:
-    """Say so on stderr, once per process, when the compiled kernels are not in numba's cache
-    yet (the first run on a machine compiles them, about 10-30 s). numba caches next to the
-    package (``hexkit/__pycache__``) or, for a read-only install, in its user-wide cache
-    (``NUMBA_CACHE_DIR`` or the platform's user cache directory)."""
-    global _ANNOUNCED
-    if _ANNOUNCED:
+def _announce_compilation(what: str = "plant") -> None:
+    """Say so on stderr, once per process and kernel, when a compiled kernel is not in numba's
+    cache yet (the first run on a machine compiles it: the plant about 10-20 s, the closed loop
+    about 30-60 s). numba caches next to the package (``hexkit/__pycache__``) or, for a
+    read-only install, in its user-wide cache (``NUMBA_CACHE_DIR`` if set, else the platform's
+    user cache directory, e.g. ``~/.cache/numba``).
+
+    Args:
+        what: "plant" (:func:`hexkit._reduced.packed_eval`) or "loop" (:func:`hexkit._loop.run_loop`).
+    """
+    if what in _ANNOUNCED:
         return
-    _ANNOUNCED = True
+    _ANNOUNCED.add(what)
     try:
         import os
         import sys
 
-        from ._reduced import packed_eval
-
-        index = packed_eval._cache._cache_file._index_path  # numba internals: best effort only
+        if what == "loop":
+            from ._loop import run_loop as kernel
+        else:
+            from ._reduced import packed_eval as kernel
+        index = kernel._cache._cache_file._index_path  # numba internals: best effort only
         if not os.path.exists(index):
-            print(f"hexkit: compiling the plant kernels for this machine (first run only, 10-30 s; cached in "
-                  f"{os.path.dirname(index)})", file=sys.stderr, flush=True)
+            label = "closed-loop kernel (30-60 s)" if what == "loop" else "plant kernels (10-20 s)"
+            print(f"hexkit: compiling the {label} for this machine, first run only; cached in "
+                  f"{os.path.dirname(index)}", file=sys.stderr, flush=True)
     except Exception:  # noqa: BLE001 - a message, never a failure
         pass
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .actuators import HydraulicActuator, IntervalForces, LagActuator
+from .actuators import HydraulicActuator, IdealActuator, IntervalForces, LagActuator
 from .controllers import IndiController, NdiController, PidController
 from .errors import ConvergenceError, DivergenceError, StrokeError
 
@@ -56,7 +56,9 @@ class CompiledLoop:
 
     def __init__(self, sim):
         from . import _loop as L
-        from .dynamics import ReducedDynamics
+        from .dynamics import ReducedDynamics, _announce_compilation
+
+        _announce_compilation("loop")
 
         self.sim = sim
         c, sp, act = sim.controller, sim.sensor_params, sim.actuator
@@ -191,6 +193,8 @@ class CompiledLoop:
             sim.actuator.force = self.act_f.copy()
         elif isinstance(sim.actuator, HydraulicActuator):
             sim.actuator.z = self.act_z.copy()
+        elif isinstance(sim.actuator, IdealActuator):
+            sim.actuator.force = sim.F.copy()
         sim.n_force_saturated, sim.n_velocity_limited = int(self.counts[0]), int(self.counts[1])
 
     # ------------------------------------------------------------------ running

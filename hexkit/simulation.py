@@ -47,7 +47,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .actuators import ActuatorParams, HydraulicActuator, make_actuator, rk4_coupled
+from .actuators import ActuatorParams, make_actuator
 from .controllers.base import Controller, ReferenceSample
 from .dynamics import ConstrainedDynamics, make_plant, state_from_pose, state_to_pose_twist
 from .errors import DivergenceError, HexkitError, ParameterError, StrokeError, UnknownOptionError
@@ -321,11 +321,9 @@ class Simulation:
         self.F = np.linalg.solve(plant.effectiveness(), Ldd - acc.leg)
         if self.force_limit is not None:
             self.F = np.clip(self.F, -self.force_limit, self.force_limit)
-        self.actuator = None
-        if self.actuator_params is not None:
-            self.actuator = make_actuator(self.actuator_params)
-            self.actuator.reset(self.F, Ld)
-            self.F = self.actuator.force.copy()
+        self.actuator = make_actuator(self.actuator_params)
+        self.actuator.reset(self.F, Ld)
+        self.F = self.actuator.force.copy()
         self.F_cmd = self.F.copy()
         self.sensor = LegSensor(self.sensor_params, self.dt, self.hexapod.model.gravity.linear)
         self.sensor.reset(L, Ld, Ldd)
@@ -402,7 +400,7 @@ class Simulation:
             raise DivergenceError(f"diverged at t = {t:.4f} s: {exc}", t) from None
         residual = self.plant.closure_residual()
         self.x, self.F_cmd = x_next, F
-        self.F = F if self.actuator is None else self.actuator.force.copy()
+        self.F = self.actuator.force.copy()
         self.k += 1
         return Sample(t, L, Ld, reference.L, reference.Ld, applied, pose, twist, reference.pose, residual, F)
 
@@ -437,41 +435,8 @@ class Simulation:
 
     def _advance(self, F: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
         """The plant (and actuator) state one control period on, the command ``F`` held, and the
-        mean applied force over the period."""
-        n, act = self.substeps, self.actuator
-        h = self.dt / n
-        x = self.x
-        if act is None:
-            for i in range(n):
-                x = self.plant.step(x, F, h, t + i * h)
-            return x, F
-        if isinstance(act, HydraulicActuator):
-            u = act.clip_command(F)
-            z = act.z
-            mean = np.zeros(6)
-            for _ in range(n):
-                x, z, m = rk4_coupled(lambda xs, zs: self.plant.derivative(xs, act.force_of(zs)),
-                                      lambda xs, zs: act.derivative(zs, u, self._leg_rates(xs)), x, z, h,
-                                      mean_of=act.force_of)
-                mean += m / n
-            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
-                raise HexkitError(f"plant or actuator state became non-finite at t = {t + self.dt:.4f} s")
-            act.z = z
-            return x, mean
-        profile = act.profile(F)
-        fast = getattr(self.plant, "step_profile", None)
-        for i in range(n):
-            if fast is not None:  # the lag's force depends on time only: give RK4 its stage values
-                s0 = i * h
-                x = fast(x, profile(s0), profile(s0 + 0.5 * h), profile(s0 + h), h, t + s0)
-            else:
-                x = self.plant.step(x, lambda ts, _x: profile(ts - t), h, t + i * h)
-        iv = act.advance(F, self.dt)
-        return x, 0.5 * (iv.rising + iv.falling)
-
-    def _leg_rates(self, x: np.ndarray) -> np.ndarray:
-        """L_dot (6,) [m/s] at plant state ``x`` (the compiled tree map, H^T x_dot)."""
-        return self.plant.leg_state(np.asarray(x, dtype=float))[1].copy()
+        mean applied force over the period (:meth:`hexkit.actuators.Actuator.drive`)."""
+        return self.actuator.drive(self.plant, self.x, F, t, self.dt, self.substeps)
 
     def _log_final_row(self, log: dict, i: int, x: np.ndarray, ref, t: float) -> int:
         """Log the state at which a run stopped (so the summary includes the error that stopped
@@ -565,7 +530,7 @@ class Simulation:
             meta["plant_substeps"] = self.substeps
         meta["plant"] = self.plant_name
         meta["engine"] = "python" if compiled is None else "compiled"
-        F_cmd = None if self.actuator is None else log["F_cmd"][:done]
+        F_cmd = None if self.actuator_params is None else log["F_cmd"][:done]
         saturation = {"force_limit_N": None if self.force_limit is None else float(self.force_limit.min()),
                       "force_saturated_samples": self.n_force_saturated,
                       "velocity_limit_m_per_s": None if self.velocity_limit is None else float(self.velocity_limit.min()),

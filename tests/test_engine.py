@@ -12,6 +12,13 @@ sign, a missing term, a sample of misalignment) shows at 1e-3 relative or more.
 
 from __future__ import annotations
 
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -105,3 +112,45 @@ def test_engine_option_is_checked(hexapod):
         sim.run(0.01)
     sim.engine = "auto"  # falls back to the Python loop
     assert sim.run(0.005).meta["engine"] == "python"
+
+
+def _without_privileges() -> list[str] | None:
+    """A command prefix that drops the privilege to write where the mode bits say no: a user
+    namespace (root outside keeps its uid but loses CAP_DAC_OVERRIDE), or None if unavailable."""
+    if shutil.which("unshare") is None:
+        return None
+    probe = subprocess.run(["unshare", "--user", "true"], capture_output=True)
+    return ["unshare", "--user"] if probe.returncode == 0 else None
+
+
+def test_compiled_cache_works_from_a_read_only_install(tmp_path):
+    """A copy of the package in a read-only directory: numba cannot write hexkit/__pycache__
+    there and must fall back to its user-wide cache (under $HOME/.cache/numba; README,
+    "Compiled kernels"), and the kernel must still run. One small kernel (spd_solve) keeps the
+    compile short."""
+    import hexkit
+
+    prefix = _without_privileges()
+    if prefix is None:
+        pytest.skip("no user namespaces here to drop write privileges")
+    site = tmp_path / "site"
+    shutil.copytree(Path(hexkit.__file__).parent, site / "hexkit", ignore=shutil.ignore_patterns("__pycache__"))
+    home = tmp_path / "home"
+    home.mkdir()
+    for p in [site, *site.rglob("*")]:
+        p.chmod(0o555 if p.is_dir() else 0o444)
+    code = ("import numpy as np; from hexkit._kernels import spd_solve; out = np.empty(2); "
+            "assert spd_solve(np.array([[4.0, 1.0], [1.0, 3.0]]), np.array([1.0, 2.0]), out); import json; print(json.dumps(out.tolist()))")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_") and k != "XDG_CACHE_HOME"}
+    env.update(HOME=str(home), PYTHONPATH=str(site), PYTHONDONTWRITEBYTECODE="1")
+    try:
+        run = subprocess.run([*prefix, sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                             timeout=300, cwd=str(home))
+    finally:
+        for p in [site, *site.rglob("*")]:
+            p.chmod(0o755 if p.is_dir() else 0o644)  # let pytest clean up
+    assert run.returncode == 0, run.stderr
+    # x = A^-1 b for A = [[4, 1], [1, 3]], b = [1, 2]: (1/11, 7/11) by Cramer's rule
+    np.testing.assert_allclose(json.loads(run.stdout), [1 / 11, 7 / 11], rtol=1e-12)
+    assert not list((site / "hexkit").rglob("*.nbi")), "numba wrote into the read-only package"
+    assert list(home.rglob("*.nbi")), "no numba cache index under the user's cache directory"

@@ -597,7 +597,9 @@ def test_live_run_saves_for_replay(hexapod, visuals, server, tmp_path):
         viewer.stop()
     assert path.parent == tmp_path and path.suffix == ".npz"
     saved = SimResult.load(path)
-    expected = get_scenario("paper-mass50").simulation(hexapod).run(0.15)
+    reference = get_scenario("paper-mass50").simulation(hexapod)
+    reference.engine = "python"  # the viewer steps the Python loop; run() would take the compiled one
+    expected = reference.run(0.15)
     assert saved.steps == 150 and saved.meta["controller"] == expected.meta["controller"]
     for key in ("t", "L", "L_ref", "F", "platform_position", "platform_quat_xyzw", "closure_residual"):
         assert_allclose(getattr(saved, key), getattr(expected, key), rtol=0, atol=1e-12)

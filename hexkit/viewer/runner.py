@@ -293,7 +293,7 @@ class SimulationRunner:
             if sim.substeps != 1:
                 meta["plant_substeps"] = sim.substeps
             return self._recorder.result(sim.name, sim.dt, meta, bool(self._diverged), self._diverged,
-                                         with_commands=sim.actuator is not None)
+                                         with_commands=sim.actuator_params is not None)
 
     def _dt_changed(self, sim) -> bool:
         return self._recorder.capacity != max(1, int(round(self._record_seconds / sim.dt)))
