@@ -159,7 +159,7 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, G_fixed, mp, stroke, f_
              sens_b, sens_a, ctrl_b, ctrl_a, gl_x, gl_w,
              ref_L, ref_Ld, ref_Ldd, ref_pos, ref_rot, noise, bias, t0_index,
              x, F, F_cmd, hist, nh, sens_z, c_hist, c_iv, c_force, c_z, pid, fk_c, fk_R, act_f, act_z, counts,
-             log_L, log_Ld, log_F, log_x, log_res, log_Fcmd, info):
+             log_L, log_Ld, log_F, log_x, log_res, log_Fcmd, info, G_last):
     """Run ``ref_L.shape[0]`` control samples from the state given; returns (status, samples done).
 
     Plant / nominal model: the packed arrays of :func:`hexkit._reduced.pack`. ``ci`` / ``cf``:
@@ -174,6 +174,7 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, G_fixed, mp, stroke, f_
     (fk_c, fk_R); the plant actuator's force ``act_f`` (lag) or state ``act_z`` (hydraulic);
     ``counts`` [force-saturated, velocity-limited]. Logs: rows per sample; log_x the state
     before the step (13). ``info`` (3,): leg index, value and iterations of a failure.
+    ``G_last`` (6, 6): the G_n INDI or NDI inverted at the last sample done.
     """
     (upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v,
      friction, parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity, cj1, cp1, cj2, cp2) = _unpack(
@@ -548,6 +549,10 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, G_fixed, mp, stroke, f_
                 F[a] = Fn[a]
         for a in range(13):
             x[a] = xs[a]
+        if kind != 2:
+            for a in range(6):
+                for b in range(6):
+                    G_last[a, b] = Gs[a, b]
     return 0, n
 
 

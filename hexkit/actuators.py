@@ -55,6 +55,7 @@ from typing import Callable, NamedTuple, Protocol
 import numpy as np
 
 from .errors import ParameterError, UnknownOptionError
+from .state import normalise_quaternion
 
 __all__ = [
     "ACTUATOR_MODELS",
@@ -459,7 +460,7 @@ def rk4_coupled(f_x: Callable[[np.ndarray, np.ndarray], np.ndarray],
                 mean_of: Callable[[np.ndarray], np.ndarray] | None = None):
     """One classical RK4 step of the joint system x' = f_x(x, z), z' = f_z(x, z).
 
-    The plant part x is the 13-vector of :mod:`hexkit.dynamics`; its quaternion (x[3:7]) is
+    The plant part x is the 13-vector of :mod:`hexkit.state`; its quaternion is
     renormalised after the step, as :meth:`hexkit.dynamics.ConstrainedDynamics.step` does.
 
     Returns:
@@ -475,7 +476,7 @@ def rk4_coupled(f_x: Callable[[np.ndarray, np.ndarray], np.ndarray],
     k4x, k4z = f_x(x4, z4), f_z(x4, z4)
     x_out = x + dt / 6.0 * (k1x + 2 * k2x + 2 * k3x + k4x)
     z_out = z + dt / 6.0 * (k1z + 2 * k2z + 2 * k3z + k4z)
-    x_out[3:7] /= np.linalg.norm(x_out[3:7])
+    normalise_quaternion(x_out)
     if mean_of is None:
         return x_out, z_out
     mean = (mean_of(z) + 2.0 * mean_of(z2) + 2.0 * mean_of(z3) + mean_of(z4)) / 6.0

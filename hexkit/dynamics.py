@@ -26,6 +26,7 @@ from .errors import HexkitError
 from .kinematics import Pose, Twist, checked_pose, configuration, inverse_kinematics, platform_state
 from .model import HexapodModel
 from .params import FrictionParams
+from .state import OMEGA, POSITION, QUATERNION, VELOCITY, normalise_quaternion
 
 __all__ = ["ConstrainedDynamics", "PLANTS", "PlantAcceleration", "ReducedDynamics", "make_plant", "state_from_pose", "state_to_pose_twist"]
 
@@ -62,8 +63,8 @@ def state_from_pose(pose: Pose, twist: Twist | None = None) -> np.ndarray:
 
 def state_to_pose_twist(x: np.ndarray) -> tuple[Pose, Twist]:
     """Inverse of :func:`state_from_pose` (the quaternion need not be normalised)."""
-    R = pin.Quaternion(x[3:7]).normalized().matrix()  # the 4-vector is xyzw
-    return Pose(x[0:3], R), Twist(x[7:10], x[10:13])
+    R = pin.Quaternion(x[QUATERNION]).normalized().matrix()  # the 4-vector is xyzw
+    return Pose(x[POSITION], R), Twist(x[VELOCITY], x[OMEGA])
 
 
 class ConstrainedDynamics:
@@ -123,7 +124,7 @@ class ConstrainedDynamics:
         a = self._evaluate(x, forces)
         out = np.empty(13)
         platform_rates(x, a, self._layout.ff_v, out)
-        return PlantAcceleration(out[7:10], out[10:13], a[self.hexapod.act_idx_v], self._q.copy(), self._v.copy())
+        return PlantAcceleration(out[VELOCITY], out[OMEGA], a[self.hexapod.act_idx_v], self._q.copy(), self._v.copy())
 
     def closure_residual(self) -> float:
         """Largest closure gap [m] of the configuration used by the last :meth:`accelerations`."""
@@ -161,7 +162,7 @@ class ConstrainedDynamics:
         x4 = x + dt * k3
         k4 = self.derivative(x4, f(t + dt, x4))
         out = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        out[3:7] /= np.linalg.norm(out[3:7])
+        normalise_quaternion(out)
         if not np.isfinite(out.sum()):
             raise HexkitError(f"plant state became non-finite at t = {t + dt:.4f} s")
         return out
@@ -266,7 +267,7 @@ class ReducedDynamics(ConstrainedDynamics):
         x = platform_state(pose, twist)
         F = np.asarray(forces, dtype=float)
         out = self._call(x, F, F, F, 0.0, 0, 0.0)  # also leaves q, v of x in self._q, self._v
-        return PlantAcceleration(out[7:10], out[10:13], self._ddq[self.hexapod.act_idx_v], self._q.copy(),
+        return PlantAcceleration(out[VELOCITY], out[OMEGA], self._ddq[self.hexapod.act_idx_v], self._q.copy(),
                                  self._v.copy())
 
     def derivative(self, x: np.ndarray, forces: np.ndarray) -> np.ndarray:

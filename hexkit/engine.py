@@ -22,6 +22,7 @@ import numpy as np
 from .actuators import HydraulicActuator, IdealActuator, IntervalForces, LagActuator
 from .controllers import IndiController, NdiController, PidController
 from .errors import ConvergenceError, DivergenceError, StrokeError
+from .state import OMEGA, POSITION, QUATERNION, SIZE, VELOCITY
 
 __all__ = ["ENGINES", "SEGMENT", "CompiledLoop", "unsupported"]
 
@@ -175,6 +176,8 @@ class CompiledLoop:
         s._hist = [row.copy() for row in self.hist[:int(self.nh[0])]]
         if s.filter is not None:
             s.filter._z = self.sens_z.copy()
+        if not isinstance(c, PidController) and np.isfinite(self.G_last).all():
+            c.last_G = self.G_last.copy()
         if isinstance(c, IndiController):
             c._history = [row.copy() for row in self.c_hist]
             if c._actuator is not None:
@@ -210,8 +213,9 @@ class CompiledLoop:
         if sp.noise_std and sp.acceleration != "true":
             noise = sim.sensor._rng.normal(0.0, sp.noise_std, size=(n, 6))
         arrays = [np.ascontiguousarray(a, dtype=float) for a in (ref.L, ref.Ld, ref.Ldd, ref.position, ref.rotation)]
-        log_x = np.zeros((n, 13))
+        log_x = np.zeros((n, SIZE))
         info = np.zeros(3)
+        self.G_last = np.full((6, 6), np.nan)
         p, nom = sim.plant, self.nominal
         i, message = 0, ""
         try:
@@ -229,7 +233,7 @@ class CompiledLoop:
                     sim.x, sim.F, sim.F_cmd, self.hist, self.nh, self.sens_z, self.c_hist, self.c_iv, self.c_force,
                     self.c_z, self.pid, self.fk_c, self.fk_R, self.act_f, self.act_z, self.counts,
                     log["L"][sl], log["Ldot"][sl], log["F"][sl], log_x[sl], log["closure_residual"][sl],
-                    log["F_cmd"][sl], info)
+                    log["F_cmd"][sl], info, self.G_last)
                 sim.k += done
                 i += done
                 if bar is not None:
@@ -241,8 +245,9 @@ class CompiledLoop:
             message = str(exc)
         finally:
             self.store()
-        log["platform_position"][:i], log["platform_quat_xyzw"][:i] = log_x[:i, :3], log_x[:i, 3:7]
-        log["platform_velocity"][:i], log["platform_omega"][:i] = log_x[:i, 7:10], log_x[:i, 10:13]
+        for key, part in (("platform_position", POSITION), ("platform_quat_xyzw", QUATERNION),
+                          ("platform_velocity", VELOCITY), ("platform_omega", OMEGA)):
+            log[key][:i] = log_x[:i, part]  # the kernel logged the quaternion normalised
         log["L_ref"][:i], log["Ldot_ref"][:i] = ref.L[:i], ref.Ld[:i]
         return i, message
 

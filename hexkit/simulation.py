@@ -55,6 +55,7 @@ from .kinematics import Pose, Twist, configuration, inverse_kinematics, leg_jaco
 from .model import HexapodModel
 from .params import FrictionParams
 from .sensors import LegSensor, SensorParams
+from .state import parts
 from .trajectories import Trajectory, leg_reference, platform_reference, sample_leg_reference
 
 __all__ = ["STARTS", "Sample", "SimResult", "Simulation", "saturation_notes"]
@@ -451,8 +452,7 @@ class Simulation:
         log["L"][i], log["Ldot"][i] = legs.lengths, leg_jacobian(legs).T @ twist.vector()
         log["L_ref"][i], log["Ldot_ref"][i] = ref.L[i], ref.Ld[i]
         log["F"][i], log["F_cmd"][i] = self.F, self.F_cmd
-        log["platform_position"][i], log["platform_quat_xyzw"][i] = x[:3], x[3:7] / np.linalg.norm(x[3:7])
-        log["platform_velocity"][i], log["platform_omega"][i] = x[7:10], x[10:13]
+        _log_state(log, i, x)
         log["closure_residual"][i] = self.hexapod.closure_residuals(self.plant.workspace, q).max()
         return 1
 
@@ -512,8 +512,7 @@ class Simulation:
                 done = i + self._log_final_row(log, i, x, ref, times[i])
                 break
             log["L"][i], log["Ldot"][i], log["L_ref"][i], log["Ldot_ref"][i], log["F"][i] = s.L, s.Ld, s.L_ref, s.Ld_ref, s.F
-            log["platform_position"][i], log["platform_quat_xyzw"][i] = x[:3], x[3:7] / np.linalg.norm(x[3:7])
-            log["platform_velocity"][i], log["platform_omega"][i] = x[7:10], x[10:13]
+            _log_state(log, i, x)
             log["closure_residual"][i] = s.residual
             log["F_cmd"][i] = s.F_cmd
             done = i + 1
@@ -524,7 +523,7 @@ class Simulation:
             bar.close()
         from . import __version__
 
-        meta = dict(self.meta, controller=getattr(self.controller, "name", type(self.controller).__name__),
+        meta = dict(self.meta, controller=self.controller.name,
                     rate_hz=1.0 / self.dt, hexkit_version=__version__, urdf=str(self.hexapod.urdf_path))
         if self.substeps != 1:
             meta["plant_substeps"] = self.substeps
@@ -543,6 +542,15 @@ class Simulation:
         if diverged and raise_on_divergence:
             raise DivergenceError(message, float(times[done]) if done < n else float(times[-1]), result)
         return result
+
+
+_STATE_LOGS = ("platform_position", "platform_quat_xyzw", "platform_velocity", "platform_omega")
+
+
+def _log_state(log: dict, i, x: np.ndarray) -> None:
+    """Row(s) ``i`` of the state logs from plant state(s) ``x`` (13,) (:func:`hexkit.state.parts`)."""
+    for key, value in zip(_STATE_LOGS, parts(x)):
+        log[key][i] = value
 
 
 def saturation_notes(summary: dict) -> list[str]:

@@ -64,9 +64,13 @@ COVER = ["paper-nominal", "paper-setpoint", "paper-mass50", "ndi-mass50", "pid-n
 
 @pytest.mark.parametrize("name", COVER)
 def test_compiled_loop_matches_python_loop(hexapod, name):
-    (_, a), (_, b) = _pair(hexapod, get_scenario(name))
+    (sa, a), (sb, b) = _pair(hexapod, get_scenario(name))
     assert a.meta["engine"] == "python" and b.meta["engine"] == "compiled"
     _agree(a, b)
+    if sa.controller.last_G is None:  # PID has none
+        assert sb.controller.last_G is None
+    else:  # the G_n of the last sample, written back by the compiled run
+        np.testing.assert_allclose(sb.controller.last_G, sa.controller.last_G, rtol=1e-9)
 
 
 @pytest.mark.parametrize("changes", [

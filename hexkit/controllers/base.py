@@ -33,9 +33,18 @@ class ReferenceSample(NamedTuple):
 
 
 class Controller(Protocol):
-    """A leg-force controller: ``reset`` before a run, then ``step`` once per control sample."""
+    """A leg-force controller: ``reset`` before a run, then ``step`` once per control sample.
+
+    Attributes:
+        name: One line naming the controller and its options (logged with every run).
+        last_G: The G_n (6, 6) [1/kg] the last ``step`` inverted, or None (before the first
+            step, or a controller without one, e.g. PID). Read by the viewer's condition
+            readout; after a compiled :meth:`hexkit.simulation.Simulation.run` it is the G_n of
+            the run's last sample.
+    """
 
     name: str
+    last_G: np.ndarray | None
 
     def reset(self, forces: np.ndarray) -> None:
         """Start a run with the actuators holding ``forces`` (6,) [N]."""
