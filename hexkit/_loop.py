@@ -2,23 +2,25 @@
 :class:`hexkit.simulation.Simulation` (true leg state, sensor, controller, limits, actuator, plant
 RK4, divergence checks and logging into preallocated arrays) with no Python in between.
 
-It is the same loop as :meth:`hexkit.simulation.Simulation.step`, component by component, with
-the same arithmetic where it matters (the tests compare the two loops sample by sample):
+It is the loop of :meth:`hexkit.simulation.Simulation.step`, component by component, with the
+same arithmetic where it matters (``tests/test_engine.py`` compares the two loops sample by
+sample):
 
 - sensor: :class:`hexkit.sensors.LegSensor` (second difference with bias, noise drawn beforehand
   from the sensor's own generator, quantisation, delay, 2nd-order Butterworth on L_ddot; or the
-  "true" mode);
+  "true" mode), :func:`_sense`;
 - controllers: :class:`~hexkit.controllers.IndiController` (every G_n option, the F_0 alignment,
   its lag actuator model and F_0 filter), :class:`~hexkit.controllers.NdiController` (forward
   kinematics of the measured lengths) and :class:`~hexkit.controllers.PidController`;
 - actuators: ideal, :class:`hexkit.actuators.LagActuator` (closed-form profile) and
-  :class:`hexkit.actuators.HydraulicActuator` (coupled RK4);
-- plant: the reduced-coordinate kernel of :mod:`hexkit._reduced`, both models (true plant and
-  the controller's nominal one) given as its packed arrays.
+  :class:`hexkit.actuators.HydraulicActuator` (coupled RK4), :func:`_drive`;
+- plant: the reduced-coordinate kernel of :mod:`hexkit._reduced` for the true plant and the
+  controller's nominal model, each given as its packed arrays.
 
-The state of every component lives in small arrays the Python side (:mod:`hexkit.engine`) copies
-in before and back after a call, so a run can go on sample by sample afterwards. A call returns
-a status code (:data:`STATUS`) and the number of samples done; the Python side words the message.
+The state of every component lives in small arrays that :mod:`hexkit.engine` copies in before
+and back after a call, so a run can go on sample by sample afterwards. A call returns a status
+code (:data:`hexkit._loop_parts.STATUS`) and the number of samples done; the engine words the
+message. Layout, model tuples and the filter and actuator kernels: :mod:`hexkit._loop_parts`.
 """
 
 from __future__ import annotations
@@ -27,244 +29,287 @@ import math
 
 import numpy as np
 
-from ._kernels import _quaternion_xyzw, _rotation, _solve_pivot, fk_newton, njit, spd_solve, tree_map
-from ._reduced import (_placements, _reduced_mass, _unpack, closure_gap, effectiveness_of, reduced_derivative,
-                       reduced_rk4)
+from ._kernels import _quaternion_xyzw, _rotation, _solve_pivot, fk_newton, njit, spd_solve
+from ._loop_parts import (CF_ACT_LIMIT, CF_ACT_RATE, CF_ACT_TAU, CF_CTRL_LIMIT, CF_CTRL_RATE, CF_CTRL_TAU,
+                          CF_DIVERGENCE, CF_DT, CF_FK_TOL, CF_HYD_AREA, CF_KD, CF_KI, CF_KP, CF_QUANT, CI_ACTUATOR,
+                          CI_CONTROLLER, CI_DELAY, CI_F0_DELAY, CI_F0_END, CI_F0_FILTER, CI_F0_MODEL, CI_F0_WINDOW,
+                          CI_FEEDFORWARD, CI_FORCE_LIMIT, CI_G_MODEL, CI_G_SOURCE, CI_HYD_FF, CI_NOISE, CI_PID_FF,
+                          CI_SENSOR_FILTER, CI_SENSOR_TRUE, CI_SUBSTEPS, CI_VELOCITY_LIMIT, biquad, clip,
+                          coupled_rk4, derivative, gap, lag_at, lag_interval, platform_mass, rk4, tree,
+                          virtual_control, work)
+from ._reduced import _placements, _reduced_mass, _unpack, effectiveness_of
 
-__all__ = ["STATUS", "run_loop"]
-
-# Status codes of run_loop (the Python side turns them into DivergenceError messages).
-STATUS = {0: "ok", 1: "stroke", 2: "non-finite state", 3: "leg error", 4: "G_n not positive definite",
-          5: "FK singular", 6: "FK not converged", 7: "H singular", 8: "G singular", 9: "non-finite force",
-          10: "plant mass matrix", 11: "plant non-finite", 12: "FK stroke", 13: "nominal mass matrix"}
-
-# Indices of the integer configuration ``ci``.
-CI_SUBSTEPS, CI_SENSOR_TRUE, CI_DELAY, CI_NOISE, CI_SENSOR_FILTER, CI_CONTROLLER, CI_FEEDFORWARD = range(7)
-CI_G_SOURCE, CI_G_MODEL, CI_F0_WINDOW, CI_F0_MODEL, CI_F0_FILTER, CI_F0_END, CI_ACTUATOR = range(7, 14)
-CI_FORCE_LIMIT, CI_VELOCITY_LIMIT, CI_PID_FF, CI_HYD_FF, CI_F0_DELAY, CI_SIZE = range(14, 20)
-# Indices of the float configuration ``cf``.
-(CF_DT, CF_DIVERGENCE, CF_QUANT, CF_KP, CF_KD, CF_KI, CF_CTRL_TAU, CF_CTRL_RATE, CF_CTRL_LIMIT, CF_ACT_TAU,
- CF_ACT_RATE, CF_ACT_LIMIT, CF_HYD_AREA, CF_HYD_PS, CF_HYD_QN, CF_HYD_DPN, CF_HYD_KQ, CF_HYD_CP, CF_HYD_KF,
- CF_HYD_TAUV, CF_HYD_LEAK, CF_FK_TOL, CF_SIZE) = range(23)
-
-# Gauss-Legendre nodes and weights on [0, 1] (as hexkit.actuators).
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
-GL_X, GL_W = 0.5 * (_GL_X + 1.0), 0.5 * _GL_W
+__all__ = ["run_loop"]
 
 
 @njit(cache=True)
-def _sizes(iq, iv, jtype):
-    """(nq, nv) of a packed joint table (the free-flyer has 7 / 6, the others 1 / 1)."""
-    nq = nv = 0
-    for j in range(1, iq.shape[0]):
-        ff = jtype[j] == 2
-        nq = max(nq, iq[j] + (7 if ff else 1))
-        nv = max(nv, iv[j] + (6 if ff else 1))
-    return nq, nv
-
-
-@njit(cache=True)
-def _biquad(b, a, z, x, y):
-    """One sample of the 2nd-order transposed direct form II (hexkit.filters) on 6 channels."""
-    for i in range(6):
-        yi = b[0] * x[i] + z[0, i]
-        z[0, i] = b[1] * x[i] + z[1, i] - a[1] * yi
-        z[1, i] = b[2] * x[i] - a[2] * yi
-        y[i] = yi
-
-
-@njit(cache=True)
-def _lag_at(F0, u, tau, r, s, out):
-    """LagActuator.profile: the force s [s] after F0 (6,) for the clipped command u held."""
-    for i in range(6):
-        e0 = u[i] - F0[i]
-        if tau == 0.0:
-            if r == np.inf:
-                out[i] = u[i]
-            else:
-                sgn = 1.0 if e0 > 0.0 else (-1.0 if e0 < 0.0 else 0.0)
-                out[i] = F0[i] + sgn * min(abs(e0), r * s)
-        elif r == np.inf:
-            out[i] = u[i] - e0 * math.exp(-s / tau)
+def _sense(ci, cf, sensor, i, L, Ld, Ldd, yL, mLd, mLdd):
+    """:meth:`hexkit.sensors.LegSensor.measure` from the true L, Ld (and Ldd in "true" mode)
+    into the measured yL, mLd, mLdd. ``sensor`` = (history, rows used, filter state, b, a,
+    bias, noise rows)."""
+    hist, nh, z, b, a, bias, noise = sensor
+    if ci[CI_SENSOR_TRUE]:
+        for k in range(6):
+            yL[k], mLd[k], mLdd[k] = L[k], Ld[k], Ldd[k]
+    else:
+        dt, d, q = cf[CF_DT], ci[CI_DELAY], cf[CF_QUANT]
+        rows = hist.shape[0]
+        if nh[0] < rows:
+            r = nh[0]
+            nh[0] += 1
         else:
-            sgn = 1.0 if e0 > 0.0 else (-1.0 if e0 < 0.0 else 0.0)
-            mag = abs(e0)
-            e_star = r * tau
-            s1 = max(0.0, (mag - e_star) / r)
-            e1 = sgn * min(mag, e_star)
-            if s < s1:
-                out[i] = F0[i] + sgn * r * s
-            else:
-                out[i] = u[i] - e1 * math.exp(-max(s - s1, 0.0) / tau)
+            for j in range(rows - 1):
+                hist[j] = hist[j + 1]
+            r = rows - 1
+        for k in range(6):
+            y = L[k] + bias[k]
+            if ci[CI_NOISE]:
+                y = y + noise[i, k]
+            if q > 0.0:
+                y = np.rint(y / q) * q
+            hist[r, k] = y
+        h0 = nh[0] - 1 - d
+        for k in range(6):
+            y0, y1, y2 = hist[h0, k], hist[h0 - 1, k], hist[h0 - 2, k]
+            mLdd[k] = (y0 - 2.0 * y1 + y2) / (dt * dt)
+            mLd[k] = (y0 - y1) / dt + 0.5 * dt * mLdd[k]
+            yL[k] = y0
+    if ci[CI_SENSOR_FILTER]:
+        biquad(b, a, z, mLdd, mLdd)
 
 
 @njit(cache=True)
-def _clip(F, limit, out):
-    for i in range(6):
-        out[i] = min(max(F[i], -limit), limit)
+def _pose_state(position, R, xp):
+    """xp (13,) at rest at the pose (position, R)."""
+    for a in range(3):
+        xp[a] = position[a]
+    _quaternion_xyzw(R, xp, 3)
+    xp[7:] = 0.0
 
 
 @njit(cache=True)
-def _lag_interval(force, command, tau, r, limit, dt, iv, gl_x, gl_w):
-    """LagActuator.advance: the IntervalForces (start, rising, falling, end) of the period into
-    ``iv`` (4, 6) and the state ``force`` moved to the end."""
-    u = np.empty(6)
-    _clip(command, limit, u)
-    for i in range(6):
-        iv[0, i] = force[i]
-    if tau == 0.0 and r == np.inf:
-        for i in range(6):
-            iv[1, i] = iv[2, i] = iv[3, i] = u[i]
-            force[i] = u[i]
-        return
-    v = np.empty(6)
-    rising = np.zeros(6)
-    falling = np.zeros(6)
-    for n in range(gl_x.shape[0]):
-        _lag_at(force, u, tau, r, gl_x[n] * dt, v)
-        for i in range(6):
-            rising[i] += gl_w[n] * gl_x[n] * v[i]
-            falling[i] += gl_w[n] * (1.0 - gl_x[n]) * v[i]
-    _lag_at(force, u, tau, r, dt, v)
-    for i in range(6):
-        iv[1, i], iv[2, i], iv[3, i] = 2.0 * rising[i], 2.0 * falling[i], v[i]
-        force[i] = v[i]
-
-
-@njit(cache=True)
-def _flow_gain(cf, P_L, direction):
-    sgn = 1.0 if direction > 0.0 else (-1.0 if direction < 0.0 else 0.0)
-    dp = max(cf[CF_HYD_PS] - sgn * P_L, 0.0)
-    return cf[CF_HYD_QN] * math.sqrt(dp / cf[CF_HYD_DPN])
-
-
-@njit(cache=True)
-def _hydraulic_rate(cf, ff, z, u, Ld, dz):
-    """HydraulicActuator.derivative: dz/dt (12,) for the clipped command u and leg rates Ld."""
-    A, leak = cf[CF_HYD_AREA], cf[CF_HYD_LEAK]
-    for i in range(6):
-        x_v, P_L = z[i], z[6 + i]
-        c = cf[CF_HYD_KF] * (u[i] - A * P_L)
-        if ff:
-            need = A * Ld[i] + leak * P_L
-            c = c + need / max(_flow_gain(cf, P_L, need), 1e-3 * cf[CF_HYD_KQ])
-        c = min(max(c, -1.0), 1.0)
-        Q = _flow_gain(cf, P_L, x_v) * x_v
-        dz[i] = (c - x_v) / cf[CF_HYD_TAUV]
-        dz[6 + i] = cf[CF_HYD_CP] * (Q - A * Ld[i] - leak * P_L)
-
-
-@njit(cache=True)
-def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, G_fixed, mp, stroke, f_lim, v_lim,
-             sens_b, sens_a, ctrl_b, ctrl_a, gl_x, gl_w,
-             ref_L, ref_Ld, ref_Ldd, ref_pos, ref_rot, noise, bias, t0_index,
-             x, F, F_cmd, hist, nh, sens_z, c_hist, c_iv, c_force, c_z, pid, fk_c, fk_R, act_f, act_z, counts,
-             log_L, log_Ld, log_F, log_x, log_res, log_Fcmd, info, G_last):
-    """Run ``ref_L.shape[0]`` control samples from the state given; returns (status, samples done).
-
-    Plant / nominal model: the packed arrays of :func:`hexkit._reduced.pack`. ``ci`` / ``cf``:
-    the configuration (CI_* / CF_* indices). ``G_fixed``: G_n for INDI's "neutral" source.
-    ``mp``: nominal platform mass, CoM (3) and inertia (9) for the "platform" G model.
-    ``stroke`` (2, 6), ``f_lim`` / ``v_lim`` (6,): limits. Filters: (b, a) of order 2.
-    Reference rows for the samples; ``noise`` (n, 6) the sensor noise per sample; ``t0_index``
-    the sample index k of the first one. State (in/out): x (13,), F applied and F_cmd (6,),
-    the sensor history ``hist`` (3 + d, 6) with ``nh`` (1,) rows used, its filter ``sens_z``;
-    INDI's command history ``c_hist``, interval forces ``c_iv`` (m, 4, 6), model force
-    ``c_force`` and F_0 filter ``c_z``; PID [integral (6), last t, has last]; NDI's pose
-    (fk_c, fk_R); the plant actuator's force ``act_f`` (lag) or state ``act_z`` (hydraulic);
-    ``counts`` [force-saturated, velocity-limited]. Logs: rows per sample; log_x the state
-    before the step (13). ``info`` (3,): leg index, value and iterations of a failure.
-    ``G_last`` (6, 6): the G_n INDI or NDI inverted at the last sample done.
-    """
-    (upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v,
-     friction, parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity, cj1, cp1, cj2, cp2) = _unpack(
-        p_ints, p_floats)
-    (n_upper, n_lower, n_leg_frames, n_ff_rot, n_ff_trans, n_ff_q, n_ff_v, n_u1_q, n_u2_q, n_act_q, n_u1_v, n_u2_v,
-     n_act_v, n_gimbal_v, n_friction, n_parent, n_jtype, n_axis, n_iq, n_iv, n_Rp, n_pp, n_mass, n_lever, n_inertia,
-     n_gravity, n_cj1, n_cp1, n_cj2, n_cp2) = _unpack(n_ints, n_floats)
-    nq, nv = _sizes(iq, iv, jtype)
-    nnq, nnv = _sizes(n_iq, n_iv, n_jtype)
-    nj = parent.shape[0]
-    nnj = n_parent.shape[0]
-    # work buffers (true plant)
-    q = np.empty(nq)
-    v = np.empty(nv)
-    T = np.empty((nv, 6))
-    cb = np.empty(nv)
-    ddq = np.empty(nv)
-    Mred = np.empty((6, 6))
-    xdd = np.empty(6)
-    Rm = np.empty((nj, 3, 3))
-    pm = np.empty((nj, 3))
-    Vb = np.empty((nj, 6))
-    Ab = np.empty((nj, 6))
-    Fb = np.empty((nj, 6))
-    Jc = np.empty((nj, 6, 6))
-    # work buffers (nominal model)
-    nRm = np.empty((nnj, 3, 3))
-    npm = np.empty((nnj, 3))
-    nVb = np.empty((nnj, 6))
-    nAb = np.empty((nnj, 6))
-    nFb = np.empty((nnj, 6))
-    nJc = np.empty((nnj, 6, 6))
-    nq_ = np.empty(nnq)
-    nv_ = np.empty(nnv)
-    nT = np.empty((nnv, 6))
-    ncb = np.empty(nnv)
-    nddq = np.empty(nnv)
-    nM = np.empty((6, 6))
-    nxdd = np.empty(6)
-    out13 = np.empty(13)
-    xs = np.empty(13)
-    xn = np.empty(13)
-    xp = np.zeros(13)
-    G = np.empty((6, 6))
-    Gs = np.empty((6, 6))
-    L = np.empty(6)
-    Ld = np.empty(6)
-    Ldd = np.empty(6)
-    yL = np.empty(6)
-    mLd = np.empty(6)
-    mLdd = np.empty(6)
+def _indi(ci, cf, N, Wn, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
+    """:meth:`hexkit.controllers.IndiController.step` into Fn; returns a status code."""
+    c_hist, c_iv, c_force, c_z, b, a, G_fixed, mp = ctrl[:8]
+    src = ci[CI_G_SOURCE]
+    if src == 2:
+        Gs[:, :] = G_fixed
+    else:
+        xp = np.zeros(13)
+        if src == 0:
+            xp[:7] = x[:7]
+        else:
+            _pose_state(ref[3][i], ref[4][i], xp)
+        tree(N, Wn, xp)
+        nM = Wn[5]
+        if ci[CI_G_MODEL] == 0:
+            _placements(Wn[0], N[15], N[16], N[17], N[20], N[21], N[18], Wn[7], Wn[8])
+            _reduced_mass(N[15], N[16], N[17], N[19], N[22], N[23], N[24], Wn[7], Wn[8], Wn[2], Wn[12], nM)
+        else:
+            R = np.empty((3, 3))
+            _rotation(xp, R)
+            platform_mass(mp, R, nM)
+        G = np.empty((6, 6))
+        if not effectiveness_of(Wn[2], nM, N[12], G):
+            return 13
+        for r in range(6):
+            for s in range(6):
+                Gs[r, s] = 0.5 * (G[r, s] + G[s, r])
     nu = np.empty(6)
-    rhs = np.empty(6)
+    virtual_control(ci[CI_FEEDFORWARD], cf[CF_KP], cf[CF_KD], ref[0][i], ref[1][i], ref[2][i], yL, mLd, nu)
+    rhs = nu - mLdd
     dF = np.empty(6)
+    if not spd_solve(Gs, rhs, dF):
+        return 4
     F0 = np.empty(6)
-    Fn = np.empty(6)
-    Fa = np.empty(6)
-    Fm = np.empty(6)
-    Fe = np.empty(6)
-    u = np.empty(6)
-    applied = np.empty(6)
-    R = np.empty((3, 3))
-    zk = np.empty((4, 12))
-    zs = np.empty(12)
-    xk = np.empty((4, 13))
-    iv_new = np.empty((4, 6))
-    tmp6 = np.empty(6)
+    m, dc = c_hist.shape[0], ci[CI_F0_DELAY]  # the delay the controller aligns F_0 with
+    if ci[CI_F0_MODEL]:
+        for k in range(6):
+            if ci[CI_F0_END]:
+                F0[k] = c_iv[m - 1, 3, k]
+            else:
+                F0[k] = 0.5 * c_iv[m - 2 - dc, 1, k] + 0.5 * c_iv[m - 1 - dc, 2, k]
+    elif ci[CI_F0_WINDOW]:
+        for k in range(6):
+            F0[k] = 0.0 + 0.5 * c_hist[m - 1 - dc, k] + 0.5 * c_hist[m - 2 - dc, k]
+    else:
+        for k in range(6):
+            F0[k] = 0.0 + 1.0 * c_hist[m - 1, k]
+    if ci[CI_F0_FILTER]:
+        biquad(b, a, c_z, F0, F0)
+    for k in range(6):
+        Fn[k] = F0[k] + dF[k]
+    for r in range(m - 1):
+        c_hist[r] = c_hist[r + 1]
+    c_hist[m - 1] = Fn
+    if ci[CI_F0_MODEL]:
+        for r in range(m - 1):
+            c_iv[r] = c_iv[r + 1]
+        lag_interval(c_force, Fn, cf[CF_CTRL_TAU], cf[CF_CTRL_RATE], cf[CF_CTRL_LIMIT], cf[CF_DT], c_iv[m - 1],
+                     gl[0], gl[1])
+    return 0
 
-    dt = cf[CF_DT]
-    n = ref_L.shape[0]
-    substeps = ci[CI_SUBSTEPS]
-    d = ci[CI_DELAY]
-    kind = ci[CI_CONTROLLER]
+
+@njit(cache=True)
+def _ndi(ci, cf, N, Wn, ctrl, stroke, info, i, ref, yL, mLd, Fn, Gs):
+    """:meth:`hexkit.controllers.NdiController.step` into Fn; returns a status code."""
+    fk_c, fk_R = ctrl[9], ctrl[10]
+    for k in range(6):
+        if yL[k] < stroke[0, k] or yL[k] > stroke[1, k]:
+            info[0], info[1] = k, yL[k]
+            return 12
+    status, residual, its = fk_newton(yL, fk_c, fk_R, N[0], N[1], cf[CF_FK_TOL], 50)
+    if status != 0:
+        info[1], info[2] = residual, its
+        return 5 if status == 1 else 6
+    xp = np.empty(13)
+    _pose_state(fk_c, fk_R, xp)
+    tree(N, Wn, xp)
+    Ht = np.empty((6, 6))
+    for r in range(6):
+        Ht[r] = Wn[2][N[12][r]]
+    if not _solve_pivot(Ht, mLd, xp[7:]):  # the twist from H^-T L_dot
+        return 7
+    if not derivative(N, Wn, xp, np.zeros(6), np.empty(13)):
+        return 13
+    G = np.empty((6, 6))
+    effectiveness_of(Wn[2], Wn[5], N[12], G)
+    nu = np.empty(6)
+    virtual_control(ci[CI_FEEDFORWARD], cf[CF_KP], cf[CF_KD], ref[0][i], ref[1][i], ref[2][i], yL, mLd, nu)
+    rhs = np.empty(6)
+    for r in range(6):
+        rhs[r] = nu[r] - Wn[4][N[12][r]]
+        for s in range(6):
+            Gs[r, s] = 0.5 * (G[r, s] + G[s, r])
+    return 0 if _solve_pivot(Gs, rhs, Fn) else 8
+
+
+@njit(cache=True)
+def _pid(ci, cf, N, Wn, ctrl, t, i, ref, yL, mLd, Fn, Gs):
+    """:meth:`hexkit.controllers.PidController.step` into Fn; returns a status code."""
+    pid = ctrl[8]
     kp, kd, ki = cf[CF_KP], cf[CF_KD], cf[CF_KI]
-    m_hist = c_hist.shape[0]
+    for k in range(6):
+        e = ref[0][i, k] - yL[k]
+        if pid[7] != 0.0:
+            pid[k] += e * (t - pid[6])
+        Fn[k] = kp * e + ki * pid[k] + kd * (ref[1][i, k] - mLd[k])
+    pid[6], pid[7] = t, 1.0
+    if not ci[CI_PID_FF]:
+        return 0
+    xp = np.empty(13)
+    _pose_state(ref[3][i], ref[4][i], xp)
+    if not derivative(N, Wn, xp, np.zeros(6), np.empty(13)):
+        return 13
+    G = np.empty((6, 6))
+    effectiveness_of(Wn[2], Wn[5], N[12], G)
+    rhs = np.empty(6)
+    for r in range(6):
+        rhs[r] = -Wn[4][N[12][r]]
+        for s in range(6):
+            Gs[r, s] = 0.5 * (G[r, s] + G[s, r])
+    dF = np.empty(6)
+    if not _solve_pivot(Gs, rhs, dF):
+        return 8
+    for k in range(6):
+        Fn[k] = Fn[k] + dF[k]
+    return 0
+
+
+@njit(cache=True)
+def _drive(ci, cf, P, W, act, gl, x, Fn, applied, buf):
+    """:meth:`hexkit.actuators.Actuator.drive`: x (13,) one control period on with the command
+    Fn held, the mean applied force into ``applied``; returns a status code."""
+    act_f, act_z = act
+    dt, n = cf[CF_DT], ci[CI_SUBSTEPS]
+    h = dt / n
+    xn, xk, zk, zs, u, Fa, Fm, Fe = buf
+    kind = ci[CI_ACTUATOR]
+    if kind == 2:  # hydraulic: plant and actuator in one RK4
+        clip(Fn, cf[CF_ACT_LIMIT], u)
+        applied[:] = 0.0
+        for _ in range(n):
+            if coupled_rk4(P, W, x, act_z, u, h, cf, ci[CI_HYD_FF], xk, zk, zs, xn, Fm) == 1:
+                return 10
+            for a in range(6):
+                applied[a] += Fm[a] / n
+        ok = True
+        for a in range(13):
+            ok = ok and math.isfinite(x[a])
+        for a in range(12):
+            ok = ok and math.isfinite(act_z[a])
+        return 0 if ok else 11
+    for s in range(n):
+        if kind == 1:  # lag: its force depends on time only, RK4 gets the stage values
+            clip(Fn, cf[CF_ACT_LIMIT], u)
+            lag_at(act_f, u, cf[CF_ACT_TAU], cf[CF_ACT_RATE], s * h, Fa)
+            lag_at(act_f, u, cf[CF_ACT_TAU], cf[CF_ACT_RATE], s * h + 0.5 * h, Fm)
+            lag_at(act_f, u, cf[CF_ACT_TAU], cf[CF_ACT_RATE], s * h + h, Fe)
+            code = rk4(P, W, x, Fa, Fm, Fe, h, xn)
+        else:
+            code = rk4(P, W, x, Fn, Fn, Fn, h, xn)
+        if code != 0:
+            return 10 if code == 1 else 11
+        x[:] = xn
+    if kind == 1:
+        iv = np.empty((4, 6))
+        lag_interval(act_f, Fn, cf[CF_ACT_TAU], cf[CF_ACT_RATE], cf[CF_ACT_LIMIT], dt, iv, gl[0], gl[1])
+        for a in range(6):
+            applied[a] = 0.5 * (iv[1, a] + iv[2, a])
+    else:
+        applied[:] = Fn
+    return 0
+
+
+@njit(cache=True)
+def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor, ctrl, act, x, F, F_cmd,
+             counts, logs, info, t0_index):
+    """Run ``ref[0].shape[0]`` control samples from the state given; returns (status, samples
+    done).
+
+    Args:
+        p_ints, p_floats / n_ints, n_floats: the true plant / the controller's nominal model,
+            packed (:func:`hexkit._reduced.pack`).
+        ci, cf: the configuration (``CI_*`` / ``CF_*`` of :mod:`hexkit._loop_parts`).
+        limits: (stroke (2, 6), force limit (6,), velocity limit (6,)).
+        gl: Gauss-Legendre nodes and weights of the lag's interval forces.
+        ref: reference rows (L, L_dot, L_ddot (n, 6), position (n, 3), rotation (n, 3, 3)).
+        sensor: (history (3 + d, 6), rows used (1,), filter state (2, 6), b, a, bias (6,),
+            noise (n, 6)).
+        ctrl: (INDI's command history (m, 6), interval forces (m, 4, 6), model force (6,),
+            F_0 filter state, b, a, G_n of the "neutral" source (6, 6), nominal platform
+            mass, CoM and inertia (13,), PID [integral (6), last t, has last], NDI's pose
+            (position (3,), rotation (3, 3)), the last G_n (6, 6) out).
+        act: (lag force (6,), hydraulic state (12,)).
+        x, F, F_cmd: plant state (13,), applied force and command (6,), in and out.
+        counts: [force-saturated, velocity-limited] samples, in and out.
+        logs: (L, L_dot, F, state before the step (n, 13), closure gap (n,), F_cmd) rows.
+        info: (3,) leg index, value and iterations of a failure.
+        t0_index: sample index k of the first row.
+    """
+    P, N = _unpack(p_ints, p_floats), _unpack(n_ints, n_floats)
+    W, Wn = work(P), work(N)
+    stroke, f_lim, v_lim = limits
+    log_L, log_Ld, log_F, log_x, log_res, log_Fcmd = logs
+    G_last = ctrl[11]
+    q, T, ddq, act_q, act_v = W[0], W[2], W[4], P[9], P[12]
+    L, Ld, Ldd, yL, mLd, mLdd = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    Fn, applied, Gs, xs, out13 = np.empty(6), np.empty(6), np.empty((6, 6)), np.empty(13), np.empty(13)
+    buf = (np.empty(13), np.empty((4, 13)), np.empty((4, 12)), np.empty(12), np.empty(6), np.empty(6), np.empty(6),
+           np.empty(6))
+    kind = ci[CI_CONTROLLER]
+    n = ref[0].shape[0]
     for i in range(n):
-        t = (t0_index + i) * dt
+        t = (t0_index + i) * cf[CF_DT]
         # -- true leg state at x
         if ci[CI_SENSOR_TRUE]:
-            if not reduced_derivative(x, F, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q,
-                                      u1_v, u2_v, act_v, gimbal_v, friction, parent, jtype, axis, iq, iv, Rp, pp,
-                                      mass, lever, inertia, gravity, q, v, T, cb, ddq, Mred, xdd, Rm, pm, Vb, Ab,
-                                      Fb, Jc, out13):
+            if not derivative(P, W, x, F, out13):
                 return 10, i
             for k in range(6):
                 Ldd[k] = ddq[act_v[k]]
         else:
-            tree_map(x, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v,
-                     act_v, q, T, cb, False)
-        finite = True
+            tree(P, W, x)
+        finite, worst = True, 0.0
         for k in range(6):
             L[k] = q[act_q[k]]
             s = 0.0
@@ -272,197 +317,34 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, G_fixed, mp, stroke, f_
                 s += T[act_v[k], j] * x[7 + j]
             Ld[k] = s
             finite = finite and math.isfinite(L[k])
-        # -- divergence checks (the order of Simulation.step)
-        worst = 0.0
+        # -- divergence checks, in the order of Simulation.step
         for k in range(6):
             if L[k] < stroke[0, k] or L[k] > stroke[1, k]:
                 info[0], info[1] = k, L[k]
                 return 1, i
-            worst = max(worst, abs(ref_L[i, k] - L[k]))
+            worst = max(worst, abs(ref[0][i, k] - L[k]))
         if not finite:
             return 2, i
         if worst > cf[CF_DIVERGENCE]:
             info[1] = worst
             return 3, i
-        # -- sensor
-        if ci[CI_SENSOR_TRUE]:
-            for k in range(6):
-                yL[k], mLd[k], mLdd[k] = L[k], Ld[k], Ldd[k]
+        _sense(ci, cf, sensor, i, L, Ld, Ldd, yL, mLd, mLdd)
+        if kind == 0:
+            code = _indi(ci, cf, N, Wn, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs)
+        elif kind == 1:
+            code = _ndi(ci, cf, N, Wn, ctrl, stroke, info, i, ref, yL, mLd, Fn, Gs)
         else:
-            for k in range(6):
-                y = L[k] + bias[k]
-                if ci[CI_NOISE]:
-                    y = y + noise[i, k]
-                if cf[CF_QUANT] > 0.0:
-                    y = np.rint(y / cf[CF_QUANT]) * cf[CF_QUANT]
-                tmp6[k] = y
-            rows = hist.shape[0]
-            if nh[0] < rows:
-                for k in range(6):
-                    hist[nh[0], k] = tmp6[k]
-                nh[0] += 1
-            else:
-                for r in range(rows - 1):
-                    for k in range(6):
-                        hist[r, k] = hist[r + 1, k]
-                for k in range(6):
-                    hist[rows - 1, k] = tmp6[k]
-            h0 = nh[0] - 1 - d
-            for k in range(6):
-                y0, y1, y2 = hist[h0, k], hist[h0 - 1, k], hist[h0 - 2, k]
-                mLdd[k] = (y0 - 2.0 * y1 + y2) / (dt * dt)
-                mLd[k] = (y0 - y1) / dt + 0.5 * dt * mLdd[k]
-                yL[k] = y0
-        if ci[CI_SENSOR_FILTER]:
-            _biquad(sens_b, sens_a, sens_z, mLdd, mLdd)
-        # -- controller
-        if kind == 2:  # PID
-            for k in range(6):
-                e = ref_L[i, k] - yL[k]
-                if pid[7] != 0.0:
-                    pid[k] += e * (t - pid[6])
-                Fn[k] = kp * e + ki * pid[k] + kd * (ref_Ld[i, k] - mLd[k])
-            pid[6], pid[7] = t, 1.0
-            if ci[CI_PID_FF]:
-                for a in range(3):
-                    xp[a] = ref_pos[i, a]
-                    xp[7 + a] = xp[10 + a] = 0.0
-                _quaternion_xyzw(ref_rot[i], xp, 3)
-                for k in range(6):
-                    tmp6[k] = 0.0
-                if not reduced_derivative(xp, tmp6, n_upper, n_lower, n_leg_frames, n_ff_rot, n_ff_trans, n_ff_q,
-                                          n_ff_v, n_u1_q, n_u2_q, n_act_q, n_u1_v, n_u2_v, n_act_v, n_gimbal_v,
-                                          n_friction, n_parent, n_jtype, n_axis, n_iq, n_iv, n_Rp, n_pp, n_mass,
-                                          n_lever, n_inertia, n_gravity, nq_, nv_, nT, ncb, nddq, nM, nxdd, nRm,
-                                          npm, nVb, nAb, nFb, nJc, out13):
-                    return 13, i
-                effectiveness_of(nT, nM, n_act_v, G)
-                for a in range(6):
-                    rhs[a] = -nddq[n_act_v[a]]
-                    for b in range(6):
-                        Gs[a, b] = 0.5 * (G[a, b] + G[b, a])
-                if not _solve_pivot(Gs, rhs, dF):
-                    return 8, i
-                for k in range(6):
-                    Fn[k] = Fn[k] + dF[k]
-        elif kind == 1:  # NDI
-            for k in range(6):
-                if yL[k] < stroke[0, k] or yL[k] > stroke[1, k]:
-                    info[0], info[1] = k, yL[k]
-                    return 12, i
-            status, residual, its = fk_newton(yL, fk_c, fk_R, n_upper, n_lower, cf[CF_FK_TOL], 50)
-            if status != 0:
-                info[1], info[2] = residual, its
-                return 5 if status == 1 else 6, i
-            for a in range(3):
-                xp[a] = fk_c[a]
-            _quaternion_xyzw(fk_R, xp, 3)
-            for a in range(6):
-                xp[7 + a] = 0.0
-            tree_map(xp, n_upper, n_lower, n_leg_frames, n_ff_rot, n_ff_trans, n_ff_q, n_ff_v, n_u1_q, n_u2_q,
-                     n_act_q, n_u1_v, n_u2_v, n_act_v, nq_, nT, ncb, False)
-            for a in range(6):
-                for b in range(6):
-                    Gs[a, b] = nT[n_act_v[a], b]
-            if not _solve_pivot(Gs, mLd, tmp6):
-                return 7, i
-            for a in range(6):
-                xp[7 + a] = tmp6[a]
-                Fe[a] = 0.0
-            if not reduced_derivative(xp, Fe, n_upper, n_lower, n_leg_frames, n_ff_rot, n_ff_trans, n_ff_q, n_ff_v,
-                                      n_u1_q, n_u2_q, n_act_q, n_u1_v, n_u2_v, n_act_v, n_gimbal_v, n_friction,
-                                      n_parent, n_jtype, n_axis, n_iq, n_iv, n_Rp, n_pp, n_mass, n_lever, n_inertia,
-                                      n_gravity, nq_, nv_, nT, ncb, nddq, nM, nxdd, nRm, npm, nVb, nAb, nFb, nJc,
-                                      out13):
-                return 13, i
-            effectiveness_of(nT, nM, n_act_v, G)
-            _virtual_control(ci[CI_FEEDFORWARD], kp, kd, ref_L[i], ref_Ld[i], ref_Ldd[i], yL, mLd, nu)
-            for a in range(6):
-                rhs[a] = nu[a] - nddq[n_act_v[a]]
-                for b in range(6):
-                    Gs[a, b] = 0.5 * (G[a, b] + G[b, a])
-            if not _solve_pivot(Gs, rhs, Fn):
-                return 8, i
-        else:  # INDI
-            src = ci[CI_G_SOURCE]
-            if src == 2:
-                for a in range(6):
-                    for b in range(6):
-                        Gs[a, b] = G_fixed[a, b]
-            else:
-                if src == 0:
-                    for a in range(7):
-                        xp[a] = x[a]
-                else:
-                    for a in range(3):
-                        xp[a] = ref_pos[i, a]
-                    _quaternion_xyzw(ref_rot[i], xp, 3)
-                for a in range(6):
-                    xp[7 + a] = 0.0
-                tree_map(xp, n_upper, n_lower, n_leg_frames, n_ff_rot, n_ff_trans, n_ff_q, n_ff_v, n_u1_q, n_u2_q,
-                         n_act_q, n_u1_v, n_u2_v, n_act_v, nq_, nT, ncb, False)
-                if ci[CI_G_MODEL] == 0:
-                    _placements(nq_, n_parent, n_jtype, n_axis, n_Rp, n_pp, n_iq, nRm, npm)
-                    _reduced_mass(n_parent, n_jtype, n_axis, n_iv, n_mass, n_lever, n_inertia, nRm, npm, nT, nJc, nM)
-                else:
-                    _rotation(xp, R)
-                    _platform_mass(mp, R, nM)
-                if not effectiveness_of(nT, nM, n_act_v, G):
-                    return 13, i
-                for a in range(6):
-                    for b in range(6):
-                        Gs[a, b] = 0.5 * (G[a, b] + G[b, a])
-            _virtual_control(ci[CI_FEEDFORWARD], kp, kd, ref_L[i], ref_Ld[i], ref_Ldd[i], yL, mLd, nu)
-            for a in range(6):
-                rhs[a] = nu[a] - mLdd[a]
-            if not spd_solve(Gs, rhs, dF):
-                return 4, i
-            m = c_iv.shape[0]
-            dc = ci[CI_F0_DELAY]  # the delay the controller aligns F_0 with
-            if ci[CI_F0_MODEL]:
-                if ci[CI_F0_END]:
-                    for a in range(6):
-                        F0[a] = c_iv[m - 1, 3, a]
-                else:
-                    j = 1 + dc
-                    for a in range(6):
-                        F0[a] = 0.5 * c_iv[m - j - 1, 1, a] + 0.5 * c_iv[m - j, 2, a]
-            elif ci[CI_F0_WINDOW]:
-                for a in range(6):
-                    F0[a] = 0.0 + 0.5 * c_hist[m_hist - 1 - dc, a] + 0.5 * c_hist[m_hist - 2 - dc, a]
-            else:
-                for a in range(6):
-                    F0[a] = 0.0 + 1.0 * c_hist[m_hist - 1, a]
-            if ci[CI_F0_FILTER]:
-                _biquad(ctrl_b, ctrl_a, c_z, F0, F0)
-            for a in range(6):
-                Fn[a] = F0[a] + dF[a]
-            for r in range(m_hist - 1):
-                for a in range(6):
-                    c_hist[r, a] = c_hist[r + 1, a]
-            for a in range(6):
-                c_hist[m_hist - 1, a] = Fn[a]
-            if ci[CI_F0_MODEL]:
-                _lag_interval(c_force, Fn, cf[CF_CTRL_TAU], cf[CF_CTRL_RATE], cf[CF_CTRL_LIMIT], dt, iv_new, gl_x,
-                              gl_w)
-                for r in range(m - 1):
-                    for b in range(4):
-                        for a in range(6):
-                            c_iv[r, b, a] = c_iv[r + 1, b, a]
-                for b in range(4):
-                    for a in range(6):
-                        c_iv[m - 1, b, a] = iv_new[b, a]
-        ok = True
+            code = _pid(ci, cf, N, Wn, ctrl, t, i, ref, yL, mLd, Fn, Gs)
+        if code != 0:
+            return code, i
         for a in range(6):
-            ok = ok and math.isfinite(Fn[a])
-        if not ok:
-            return 9, i
+            if not math.isfinite(Fn[a]):
+                return 9, i
         # -- limits
         if ci[CI_FORCE_LIMIT]:
             sat = False
             for a in range(6):
-                if abs(Fn[a]) > f_lim[a]:
-                    sat = True
+                sat = sat or abs(Fn[a]) > f_lim[a]
             if sat:
                 for a in range(6):
                     Fn[a] = min(max(Fn[a], -f_lim[a]), f_lim[a])
@@ -472,170 +354,26 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, G_fixed, mp, stroke, f_
                 if abs(Ld[a]) > v_lim[a]:
                     counts[1] += 1
                     break
-        # -- log the state before the step
-        for a in range(13):
-            log_x[i, a] = x[a]
+        # -- log the state before the step, then drive the plant
+        log_x[i] = x
         qn = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6])
         for a in range(3, 7):
             log_x[i, a] = x[a] / qn
-        # -- actuator and plant
-        h = dt / substeps
-        act = ci[CI_ACTUATOR]
-        for a in range(13):
-            xs[a] = x[a]
-        if act == 2:  # hydraulic: coupled RK4 of plant and actuator
-            _clip(Fn, cf[CF_ACT_LIMIT], u)
-            for a in range(6):
-                applied[a] = 0.0
-            for _ in range(substeps):
-                code = _coupled_rk4(xs, act_z, u, h, cf, ci[CI_HYD_FF], xk, zk, zs, xn, Fm, upper, lower,
-                                    leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v,
-                                    gimbal_v, friction, parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia,
-                                    gravity, q, v, T, cb, ddq, Mred, xdd, Rm, pm, Vb, Ab, Fb, Jc)
-                if code == 1:
-                    return 10, i
-                for a in range(6):
-                    applied[a] += Fm[a] / substeps
-            ok = True
-            for a in range(13):
-                ok = ok and math.isfinite(xs[a])
-            for a in range(12):
-                ok = ok and math.isfinite(act_z[a])
-            if not ok:
-                return 11, i
-        else:
-            for s_ in range(substeps):
-                if act == 1:
-                    _clip(Fn, cf[CF_ACT_LIMIT], u)
-                    s0 = s_ * h
-                    _lag_at(act_f, u, cf[CF_ACT_TAU], cf[CF_ACT_RATE], s0, Fa)
-                    _lag_at(act_f, u, cf[CF_ACT_TAU], cf[CF_ACT_RATE], s0 + 0.5 * h, Fm)
-                    _lag_at(act_f, u, cf[CF_ACT_TAU], cf[CF_ACT_RATE], s0 + h, Fe)
-                    code = reduced_rk4(xs, Fa, Fm, Fe, h, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v,
-                                       u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v, friction, parent, jtype, axis,
-                                       iq, iv, Rp, pp, mass, lever, inertia, gravity, q, v, T, cb, ddq, Mred, xdd,
-                                       Rm, pm, Vb, Ab, Fb, Jc, xn)
-                else:
-                    code = reduced_rk4(xs, Fn, Fn, Fn, h, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v,
-                                       u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v, friction, parent, jtype, axis,
-                                       iq, iv, Rp, pp, mass, lever, inertia, gravity, q, v, T, cb, ddq, Mred, xdd,
-                                       Rm, pm, Vb, Ab, Fb, Jc, xn)
-                if code == 1:
-                    return 10, i
-                if code == 2:
-                    return 11, i
-                for a in range(13):
-                    xs[a] = xn[a]
-            if act == 1:
-                _lag_interval(act_f, Fn, cf[CF_ACT_TAU], cf[CF_ACT_RATE], cf[CF_ACT_LIMIT], dt, iv_new, gl_x, gl_w)
-                for a in range(6):
-                    applied[a] = 0.5 * (iv_new[1, a] + iv_new[2, a])
-            else:
-                for a in range(6):
-                    applied[a] = Fn[a]
-        # -- closure gap at the new state (the kernel's own tree configuration)
-        tree_map(xs, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v,
-                 q, T, cb, False)
-        _placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm)
-        log_res[i] = closure_gap(parent, Rm, pm, cj1, cp1, cj2, cp2)
+        xs[:] = x
+        code = _drive(ci, cf, P, W, act, gl, xs, Fn, applied, buf)
+        if code != 0:
+            return code, i
+        log_res[i] = gap(P, W, xs)  # the kernel's own tree configuration at the new state
+        log_L[i], log_Ld[i], log_F[i], log_Fcmd[i] = L, Ld, applied, Fn
+        F_cmd[:] = Fn
         for a in range(6):
-            log_L[i, a], log_Ld[i, a], log_F[i, a], log_Fcmd[i, a] = L[a], Ld[a], applied[a], Fn[a]
-            F_cmd[a] = Fn[a]
-            if act == 2:
-                F[a] = cf[CF_HYD_AREA] * act_z[6 + a]
-            elif act == 1:
-                F[a] = act_f[a]
+            if ci[CI_ACTUATOR] == 2:
+                F[a] = cf[CF_HYD_AREA] * act[1][6 + a]
+            elif ci[CI_ACTUATOR] == 1:
+                F[a] = act[0][a]
             else:
                 F[a] = Fn[a]
-        for a in range(13):
-            x[a] = xs[a]
+        x[:] = xs
         if kind != 2:
-            for a in range(6):
-                for b in range(6):
-                    G_last[a, b] = Gs[a, b]
+            G_last[:, :] = Gs
     return 0, n
-
-
-@njit(cache=True)
-def _virtual_control(ff, kp, kd, rL, rLd, rLdd, L, Ld, nu):
-    """LoopGains.virtual_control: nu of Eq. (17) (ff 0: acceleration, 1: none, 2: printed)."""
-    for a in range(6):
-        if ff == 0:
-            nu[a] = rLdd[a] + kp * (rL[a] - L[a]) + kd * (rLd[a] - Ld[a])
-        elif ff == 1:
-            nu[a] = kp * (rL[a] - L[a]) + kd * (rLd[a] - Ld[a])
-        else:
-            nu[a] = rLd[a] + (kp * (rL[a] - L[a]) + kd * (rLd[a] - Ld[a]))
-
-
-@njit(cache=True)
-def _platform_mass(mp, R, M):
-    """hexkit.effectiveness.platform_mass_matrix: the platform-only Cartesian mass (6, 6) about
-    its origin, base frame; mp = [mass, CoM (3, platform frame), inertia (9, about the CoM)]."""
-    m = mp[0]
-    r = np.empty(3)
-    for a in range(3):
-        r[a] = R[a, 0] * mp[1] + R[a, 1] * mp[2] + R[a, 2] * mp[3]
-    rx = np.zeros((3, 3))
-    rx[0, 1], rx[0, 2], rx[1, 0], rx[1, 2], rx[2, 0], rx[2, 1] = -r[2], r[1], r[2], -r[0], -r[1], r[0]
-    Ic = mp[4:13].reshape((3, 3))
-    for a in range(3):
-        for b in range(3):
-            M[a, b] = m if a == b else 0.0
-            M[a, 3 + b] = -m * rx[a, b]
-            M[3 + a, b] = m * rx[a, b]
-            s = 0.0
-            for c in range(3):
-                for e in range(3):
-                    s += R[a, c] * Ic[c, e] * R[b, e]
-            rr = 0.0
-            for c in range(3):
-                rr += rx[a, c] * rx[c, b]
-            M[3 + a, 3 + b] = s - m * rr
-
-
-@njit(cache=True)
-def _coupled_rk4(x, z, u, h, cf, ff, xk, zk, zs, xn, mean, upper, lower, leg_frames, ff_rot, ff_trans,
-                 ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v, friction, parent, jtype, axis, iq, iv,
-                 Rp, pp, mass, lever, inertia, gravity, q, v, T, cb, ddq, Mred, xdd, Rm, pm, Vb, Ab, Fb, Jc):
-    """hexkit.actuators.rk4_coupled for plant and hydraulic actuator: x (13,) and z (12,) in
-    place one step of ``h``; ``mean`` (6,) the RK4 quadrature of the applied force A P_L over
-    the step. Returns 0, or 1 when T^T M T is not positive definite."""
-    A = cf[CF_HYD_AREA]
-    force = np.empty(6)
-    Ld = np.empty(6)
-    for a in range(6):
-        mean[a] = 0.0
-    for stage in range(4):
-        if stage == 0:
-            for a in range(13):
-                xn[a] = x[a]
-            for a in range(12):
-                zs[a] = z[a]
-        else:
-            w = h if stage == 3 else 0.5 * h
-            for a in range(13):
-                xn[a] = x[a] + w * xk[stage - 1, a]
-            for a in range(12):
-                zs[a] = z[a] + w * zk[stage - 1, a]
-        for a in range(6):
-            force[a] = A * zs[6 + a]
-            mean[a] += (1.0 if stage == 0 or stage == 3 else 2.0) * force[a]
-        if not reduced_derivative(xn, force, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q,
-                                  act_q, u1_v, u2_v, act_v, gimbal_v, friction, parent, jtype, axis, iq, iv, Rp, pp,
-                                  mass, lever, inertia, gravity, q, v, T, cb, ddq, Mred, xdd, Rm, pm, Vb, Ab, Fb, Jc,
-                                  xk[stage]):
-            return 1
-        for k in range(6):
-            Ld[k] = v[act_v[k]]  # v = T x_dot of this stage, as hexkit._kernels.tree_state
-        _hydraulic_rate(cf, ff, zs, u, Ld, zk[stage])
-    for a in range(13):
-        x[a] = x[a] + h / 6.0 * (xk[0, a] + 2.0 * xk[1, a] + 2.0 * xk[2, a] + xk[3, a])
-    for a in range(12):
-        z[a] = z[a] + h / 6.0 * (zk[0, a] + 2.0 * zk[1, a] + 2.0 * zk[2, a] + zk[3, a])
-    nrm = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6])
-    for a in range(3, 7):
-        x[a] /= nrm
-    for a in range(6):
-        mean[a] /= 6.0
-    return 0

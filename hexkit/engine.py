@@ -56,7 +56,7 @@ class CompiledLoop:
     """The arrays of one simulation for :func:`hexkit._loop.run_loop` (configuration and state)."""
 
     def __init__(self, sim):
-        from . import _loop as L
+        from . import _loop_parts as L
         from .dynamics import ReducedDynamics, _announce_compilation
 
         _announce_compilation("loop")
@@ -217,6 +217,7 @@ class CompiledLoop:
         info = np.zeros(3)
         self.G_last = np.full((6, 6), np.nan)
         p, nom = sim.plant, self.nominal
+        limits = (self.stroke, self.f_lim, self.v_lim)
         i, message = 0, ""
         try:
             while i < n:
@@ -227,13 +228,15 @@ class CompiledLoop:
                 end = min(n, i + SEGMENT, i + (every - k % every) if every else n)
                 sl = slice(i, end)
                 status, done = run_loop(
-                    p._ints, p._floats, nom._ints, nom._floats, self.ci, self.cf, self.G_fixed, self.mp, self.stroke,
-                    self.f_lim, self.v_lim, self.sens_b, self.sens_a, self.ctrl_b, self.ctrl_a, *self.gl,
-                    *(a[sl] for a in arrays), noise[sl] if noise.shape[0] else noise, self.bias, k,
-                    sim.x, sim.F, sim.F_cmd, self.hist, self.nh, self.sens_z, self.c_hist, self.c_iv, self.c_force,
-                    self.c_z, self.pid, self.fk_c, self.fk_R, self.act_f, self.act_z, self.counts,
-                    log["L"][sl], log["Ldot"][sl], log["F"][sl], log_x[sl], log["closure_residual"][sl],
-                    log["F_cmd"][sl], info, self.G_last)
+                    p._ints, p._floats, nom._ints, nom._floats, self.ci, self.cf, limits, self.gl,
+                    tuple(a[sl] for a in arrays),
+                    (self.hist, self.nh, self.sens_z, self.sens_b, self.sens_a, self.bias,
+                     noise[sl] if noise.shape[0] else noise),
+                    (self.c_hist, self.c_iv, self.c_force, self.c_z, self.ctrl_b, self.ctrl_a, self.G_fixed, self.mp,
+                     self.pid, self.fk_c, self.fk_R, self.G_last),
+                    (self.act_f, self.act_z), sim.x, sim.F, sim.F_cmd, self.counts,
+                    (log["L"][sl], log["Ldot"][sl], log["F"][sl], log_x[sl], log["closure_residual"][sl],
+                     log["F_cmd"][sl]), info, k)
                 sim.k += done
                 i += done
                 if bar is not None:
