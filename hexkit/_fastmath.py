@@ -17,9 +17,16 @@ def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def skew(w) -> np.ndarray:
-    """[w]x, so that skew(w) @ r = w x r, shape (3, 3)."""
-    x, y, z = w
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    """[w]x, so that skew(w) @ r = w x r: shape (3, 3) for a 3-vector, (..., 3, 3) for a stack
+    of vectors (..., 3). The one skew helper of hexkit (the scalar case costs ~1 us)."""
+    if np.ndim(w) == 1:
+        x, y, z = w
+        return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    w = np.asarray(w, dtype=float)
+    out = np.zeros(w.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return out
 
 
 def cross3(a, b) -> np.ndarray:

@@ -30,9 +30,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._fastmath import skew
 from .errors import HexkitError, ParameterError, SingularPoseError, UnknownOptionError
 from .model import HexapodModel
 from .newton_euler import MassProperties
+from .rotations import euler_to_rotation
 
 __all__ = [
     "BatchKinematics",
@@ -49,7 +51,9 @@ __all__ = [
     "grid_offsets",
     "random_offsets",
     "reach_limits",
+    "platform_mass_batch",
     "reachable_mass_batch",
+    "reduce_to_legs",
     "rotations_from_offsets",
     "sample_workspace",
 ]
@@ -146,13 +150,7 @@ def random_offsets(n: int, ranges: dict[str, tuple[float, float]], seed: int = 0
 
 def rotations_from_offsets(hexapod: HexapodModel, offsets: np.ndarray) -> np.ndarray:
     """R = Rz(yaw) Ry(pitch) Rx(roll) @ neutral rotation for each offset, shape (N, 3, 3)."""
-    r, p, y = offsets[:, 3], offsets[:, 4], offsets[:, 5]
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    R = np.empty((len(offsets), 3, 3))
-    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
-    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
-    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -sp, cp * sr, cp * cr
-    return R @ hexapod.geometry.neutral_rotation
+    return euler_to_rotation(offsets[:, 3], offsets[:, 4], offsets[:, 5]) @ hexapod.geometry.neutral_rotation
 
 
 class BatchKinematics(NamedTuple):
@@ -186,11 +184,19 @@ def batch_kinematics(hexapod: HexapodModel, offsets: np.ndarray) -> BatchKinemat
     return BatchKinematics(R, L, s, arms, H)
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
-    return out
+def platform_mass_batch(rotation: np.ndarray, mp: MassProperties) -> np.ndarray:
+    """Cartesian mass of the platform alone (the M_s of Eq. 24) for platform rotations of shape
+    (..., 3, 3): shape (..., 6, 6), about the platform origin in the base frame, for the twist
+    [velocity of the origin; omega]. Units as :func:`cartesian_mass_batch`."""
+    R = np.asarray(rotation, dtype=float)
+    m = mp.platform_mass
+    rx = skew(R @ np.asarray(mp.platform_cog, dtype=float))  # [R c_p]x, CoG lever in the base frame
+    M = np.zeros(R.shape[:-2] + (6, 6))
+    M[..., :3, :3] = m * np.eye(3)
+    M[..., :3, 3:] = -m * rx
+    M[..., 3:, :3] = m * rx
+    M[..., 3:, 3:] = R @ mp.platform_inertia @ np.swapaxes(R, -1, -2) - m * rx @ rx
+    return M
 
 
 def cartesian_mass_batch(kin: BatchKinematics, mp: MassProperties) -> tuple[np.ndarray, np.ndarray]:
@@ -200,23 +206,15 @@ def cartesian_mass_batch(kin: BatchKinematics, mp: MassProperties) -> tuple[np.n
     Units: [kg] (translational block), [kg m] (coupling), [kg m^2] (rotational block). The legs
     neglect their axial spin inertia (see the module docstring).
     """
-    R = kin.rotation
-    m = mp.platform_mass
-    rx = _skew(R @ np.asarray(mp.platform_cog, dtype=float))
-    n = len(R)
-    Mp = np.zeros((n, 6, 6))
-    Mp[:, :3, :3] = m * np.eye(3)
-    Mp[:, :3, 3:] = -m * rx
-    Mp[:, 3:, :3] = m * rx
-    Mp[:, 3:, 3:] = R @ mp.platform_inertia @ R.transpose(0, 2, 1) - m * rx @ rx
+    Mp = platform_mass_batch(kin.rotation, mp)
     s, L = kin.units, kin.lengths
     c = (mp.cylinder_inertia + mp.cylinder_mass * mp.cylinder_cog**2 + mp.piston_inertia
          + mp.piston_mass * (L - mp.piston_cog) ** 2) / L**2
     ss = np.einsum("nki,nkj->nkij", s, s)
     A = mp.piston_mass * ss + c[..., None, None] * (np.eye(3) - ss)  # (N, 6, 3, 3) at each upper gimbal
-    ax = _skew(kin.arms)
+    ax = skew(kin.arms)
     Aax = A @ ax
-    Ml = np.empty((n, 6, 6))
+    Ml = np.empty_like(Mp)
     Ml[:, :3, :3] = A.sum(axis=1)
     Ml[:, :3, 3:] = -Aax.sum(axis=1)
     Ml[:, 3:, :3] = (ax @ A).sum(axis=1)
@@ -224,17 +222,28 @@ def cartesian_mass_batch(kin: BatchKinematics, mp: MassProperties) -> tuple[np.n
     return Mp, Ml
 
 
+def reduce_to_legs(H: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """G = H^T M^-1 H (Eq. 18), symmetrised, [1/kg], for one pose (H, M of shape (6, 6)) or a
+    stack (..., 6, 6); H and M about the same point, in the same frame.
+
+    Raises:
+        SingularPoseError: M is singular (at some pose of the stack).
+    """
+    try:
+        G = np.swapaxes(H, -1, -2) @ np.linalg.solve(M, H)
+    except np.linalg.LinAlgError:
+        raise SingularPoseError("Cartesian mass matrix is singular" + (" at some pose" if np.ndim(M) > 2 else "")) from None
+    return 0.5 * (G + np.swapaxes(G, -1, -2))
+
+
 def effectiveness_batch(kin: BatchKinematics, M: np.ndarray) -> np.ndarray:
-    """G = H^T M^-1 H (Eq. 18), shape (N, 6, 6), [1/kg], symmetrised.
+    """G = H^T M^-1 H (Eq. 18) at each pose of ``kin``, shape (N, 6, 6), [1/kg], symmetrised
+    (:func:`reduce_to_legs`).
 
     Raises:
         SingularPoseError: M is singular at some pose.
     """
-    try:
-        G = kin.H.transpose(0, 2, 1) @ np.linalg.solve(M, kin.H)
-    except np.linalg.LinAlgError:
-        raise SingularPoseError("Cartesian mass matrix is singular at some pose") from None
-    return 0.5 * (G + G.transpose(0, 2, 1))
+    return reduce_to_legs(kin.H, M)
 
 
 class Workspace(NamedTuple):

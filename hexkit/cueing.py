@@ -43,6 +43,7 @@ import numpy as np
 
 from .aircraft_motion import _FLIP, AircraftMotion, CueInputError
 from .errors import ParameterError, StrokeError
+from .rotations import euler_to_rotation
 
 __all__ = ["AircraftMotion", "CueInputError", "CueResult", "HeadCues", "WashoutParams", "commanded_head_cues",
            "cue_extras", "head_cues", "head_cues_from_result", "washout"]
@@ -217,7 +218,6 @@ def washout(motion: AircraftMotion, hexapod, params: WashoutParams = WashoutPara
         :meth:`CueResult.check_stroke`).
     """
     from .analysis import batch_kinematics
-    from .kinematics import euler_to_rotation
 
     t = motion.t
     f, w = motion.z_down()
@@ -254,7 +254,7 @@ def washout(motion: AircraftMotion, hexapod, params: WashoutParams = WashoutPara
     ang_up = angles * _FLIP
     tilt_up = tilt * _FLIP[:2]
     r_head = np.asarray(p.head_position)
-    R = np.array([euler_to_rotation(*a) for a in ang_up])
+    R = euler_to_rotation(ang_up[:, 0], ang_up[:, 1], ang_up[:, 2])
     origin = head_up - (R @ r_head - r_head)  # head offset = origin offset + (R - I) r_head
     offsets = np.column_stack([origin, ang_up])
     L = batch_kinematics(hexapod, offsets).lengths
@@ -325,9 +325,8 @@ def head_cues_from_result(result, params: WashoutParams = WashoutParams()) -> He
 
 def commanded_head_cues(cue: CueResult, hexapod, params: WashoutParams = WashoutParams()) -> HeadCues:
     """:func:`head_cues` of the commanded platform reference (what a perfect motion system gives)."""
-    from .kinematics import euler_to_rotation
-
-    R = np.array([euler_to_rotation(*a) for a in cue.offsets[:, 3:]]) @ hexapod.geometry.neutral_rotation
+    a = cue.offsets[:, 3:]
+    R = euler_to_rotation(a[:, 0], a[:, 1], a[:, 2]) @ hexapod.geometry.neutral_rotation
     return head_cues(cue.t, hexapod.geometry.neutral_position + cue.offsets[:, :3], R, params)
 
 

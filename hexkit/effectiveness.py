@@ -18,8 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .analysis import platform_mass_batch, reduce_to_legs
 from .dynamics import ConstrainedDynamics
-from .errors import SingularPoseError
 from .kinematics import Pose, Twist, inverse_kinematics, leg_jacobian
 from .model import HexapodModel
 from .newton_euler import MassProperties, closed_form_terms
@@ -70,25 +70,9 @@ def effectiveness_pinocchio(plant: ConstrainedDynamics, pose: Pose) -> np.ndarra
 
 
 def platform_mass_matrix(mp: MassProperties, pose: Pose) -> np.ndarray:
-    """Platform-only Cartesian mass M_p (6, 6) about the platform origin, base frame."""
-    R = pose.rotation
-    r = R @ mp.platform_cog
-    rx = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
-    m = mp.platform_mass
-    M = np.zeros((6, 6))
-    M[:3, :3] = m * np.eye(3)
-    M[:3, 3:] = -m * rx
-    M[3:, :3] = m * rx
-    M[3:, 3:] = R @ mp.platform_inertia @ R.T - m * rx @ rx
-    return M
-
-
-def _reduce(H: np.ndarray, M: np.ndarray) -> np.ndarray:
-    try:
-        G = H.T @ np.linalg.solve(M, H)
-    except np.linalg.LinAlgError:
-        raise SingularPoseError("Cartesian mass matrix is singular") from None
-    return 0.5 * (G + G.T)
+    """Platform-only Cartesian mass M_p (6, 6) about the platform origin, base frame (one pose of
+    :func:`hexkit.analysis.platform_mass_batch`)."""
+    return platform_mass_batch(pose.rotation, mp)
 
 
 def effectiveness_closed_form(hexapod: HexapodModel, mp: MassProperties | None, pose: Pose) -> np.ndarray:
@@ -99,7 +83,7 @@ def effectiveness_closed_form(hexapod: HexapodModel, mp: MassProperties | None, 
     """
     mp = mp or MassProperties.from_model(hexapod)
     M, _, H = closed_form_terms(hexapod, mp, pose, Twist.zero())
-    return _reduce(H, M)
+    return reduce_to_legs(H, M)
 
 
 def effectiveness_platform_only(hexapod: HexapodModel, mp: MassProperties | None, pose: Pose,
@@ -111,4 +95,4 @@ def effectiveness_platform_only(hexapod: HexapodModel, mp: MassProperties | None
     """
     mp = mp or MassProperties.from_model(hexapod)
     legs = legs or inverse_kinematics(hexapod, pose, check_stroke=False)
-    return _reduce(leg_jacobian(legs), platform_mass_matrix(mp, pose))
+    return reduce_to_legs(leg_jacobian(legs), platform_mass_matrix(mp, pose))

@@ -1,6 +1,6 @@
 """Kinematics of the 6-UPS platform: analytic IK (Eq. 2), the leg Jacobian H (Eqs. 6-7), its
 velocity-product term U (Eq. 8), the map to Pinocchio's closed tree configuration, and forward
-kinematics by Newton-Raphson.
+kinematics by Newton-Raphson. Euler angles follow :mod:`hexkit.rotations` (z-y-x).
 
 Conventions: a pose is (``position``, ``rotation``) = T_base_platform (platform origin in the base
 frame [m], rotation matrix). A twist is (``velocity``, ``omega``): velocity of the platform origin
@@ -19,6 +19,7 @@ from ._fastmath import cross_rows, skew
 from ._kernels import fk_newton, tree_state
 from .errors import ConvergenceError, ParameterError, SingularPoseError, StrokeError
 from .model import HexapodModel
+from .rotations import euler_to_rotation, rotation_to_euler  # re-exported: the convention lives there
 from .validate import pose_defect
 
 __all__ = [
@@ -88,16 +89,6 @@ class LegKinematics(NamedTuple):
     upper_world: np.ndarray
     arms: np.ndarray
     gimbal_angles: np.ndarray
-
-
-def euler_to_rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """R = Rz(yaw) Ry(pitch) Rx(roll) (aerospace z-y-x order), angles in [rad]."""
-    return pin.rpy.rpyToMatrix(float(roll), float(pitch), float(yaw))
-
-
-def rotation_to_euler(R: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`euler_to_rotation`: (roll, pitch, yaw) in [rad]."""
-    return pin.rpy.matrixToRpy(np.asarray(R, dtype=float))
 
 
 def pose_from_offset(hexapod: HexapodModel, offset) -> Pose:

@@ -21,8 +21,10 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from .errors import HexkitError, ParameterError, StrokeError
-from .kinematics import Pose, Twist, euler_to_rotation, inverse_kinematics, leg_jacobian, leg_velocity_product
+from .analysis import DOFS, batch_kinematics
+from .kinematics import Pose, Twist, inverse_kinematics, leg_jacobian, leg_velocity_product
 from .model import HexapodModel
+from .rotations import euler_angular_motion, euler_to_rotation
 
 __all__ = [
     "Circle",
@@ -37,7 +39,7 @@ __all__ = [
     "sample_leg_reference",
 ]
 
-_DOFS = ("x", "y", "z", "roll", "pitch", "yaw")
+_DOFS = DOFS
 
 
 class Trajectory(Protocol):
@@ -51,6 +53,13 @@ class Trajectory(Protocol):
 def _check_dof(dof: str) -> None:
     if dof not in _DOFS:
         raise ParameterError("dof", f"must be one of {_DOFS}, got {dof!r}")
+
+
+def _on_dof(dof: str, p: float, v: float, a: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(offset, rate, acceleration), each (6,), zero except on ``dof``: a one-DOF motion."""
+    out = np.zeros((3, 6))
+    out[:, _DOFS.index(dof)] = p, v, a
+    return out[0], out[1], out[2]
 
 
 def _check_finite(obj, names):
@@ -110,14 +119,9 @@ class Sine:
         _check_finite(self, ("amplitude", "frequency", "phase"))
 
     def offset(self, t):
-        i = _DOFS.index(self.dof)
         w = 2 * math.pi * self.frequency
-        p, v, a = np.zeros(6), np.zeros(6), np.zeros(6)
-        arg = w * t + self.phase
-        p[i] = self.amplitude * math.sin(arg)
-        v[i] = self.amplitude * w * math.cos(arg)
-        a[i] = -self.amplitude * w * w * math.sin(arg)
-        return p, v, a
+        A, arg = self.amplitude, w * t + self.phase
+        return _on_dof(self.dof, A * math.sin(arg), A * w * math.cos(arg), -A * w * w * math.sin(arg))
 
 
 @dataclass(frozen=True)
@@ -141,17 +145,12 @@ class FilteredStep:
             raise ParameterError("bandwidth", f"must be > 0, got {self.bandwidth}")
 
     def offset(self, t):
-        p, v, a = np.zeros(6), np.zeros(6), np.zeros(6)
         tau = t - self.t_step
-        if tau > 0:
-            i = _DOFS.index(self.dof)
-            w = 2 * math.pi * self.bandwidth
-            e = math.exp(-w * tau)
-            A = self.amplitude
-            p[i] = A * (1 - (1 + w * tau) * e)
-            v[i] = A * w * w * tau * e
-            a[i] = A * w * w * (1 - w * tau) * e
-        return p, v, a
+        if tau <= 0:
+            return _on_dof(self.dof, 0.0, 0.0, 0.0)
+        w = 2 * math.pi * self.bandwidth
+        e, A = math.exp(-w * tau), self.amplitude
+        return _on_dof(self.dof, A * (1 - (1 + w * tau) * e), A * w * w * tau * e, A * w * w * (1 - w * tau) * e)
 
 
 @dataclass(frozen=True)
@@ -254,17 +253,8 @@ def platform_reference(hexapod: HexapodModel, trajectory: Trajectory, t: float):
     """Platform pose, twist and acceleration [c_ddot; omega_dot] (6,) at ``t``, base frame."""
     p, v, a = trajectory.offset(t)
     g = hexapod.geometry
-    roll, pitch, yaw = p[3:]
-    R = euler_to_rotation(roll, pitch, yaw) @ g.neutral_rotation
-    cp, sp, cy, sy = math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
-    # omega = E(angles) @ angle rates for R = Rz(yaw) Ry(pitch) Rx(roll), base frame.
-    E = np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
-    _, dp, dy = v[3:]
-    dE = np.array([[-sy * dy * cp - cy * sp * dp, -cy * dy, 0.0],
-                   [cy * dy * cp - sy * sp * dp, -sy * dy, 0.0],
-                   [-cp * dp, 0.0, 0.0]])
-    omega = E @ v[3:]
-    alpha = E @ a[3:] + dE @ v[3:]
+    R = euler_to_rotation(*p[3:]) @ g.neutral_rotation
+    omega, alpha = euler_angular_motion(p[3:], v[3:], a[3:])
     pose = Pose(g.neutral_position + p[:3], R)
     return pose, Twist(v[:3].copy(), omega), np.concatenate([a[:3], alpha])
 
@@ -310,35 +300,15 @@ def sample_leg_reference(hexapod: HexapodModel, trajectory: Trajectory, t: np.nd
     for k in range(n):
         P[k], Vd[k], Ad[k] = trajectory.offset(float(t[k]))
     g = hexapod.geometry
-    r, p, y = P[:, 3], P[:, 4], P[:, 5]
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    R = np.empty((n, 3, 3))  # Rz(yaw) Ry(pitch) Rx(roll), as euler_to_rotation
-    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
-    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
-    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -sp, cp * sr, cp * cr
-    R = R @ g.neutral_rotation
-    dp, dy = Vd[:, 4], Vd[:, 5]
-    # omega = E(angles) angle rates, alpha = E angle accelerations + E_dot angle rates (base frame)
-    E = np.zeros((n, 3, 3))
-    E[:, 0, 0], E[:, 0, 1] = cy * cp, -sy
-    E[:, 1, 0], E[:, 1, 1] = sy * cp, cy
-    E[:, 2, 0], E[:, 2, 2] = -sp, 1.0
-    dE = np.zeros((n, 3, 3))
-    dE[:, 0, 0], dE[:, 0, 1] = -sy * dy * cp - cy * sp * dp, -cy * dy
-    dE[:, 1, 0], dE[:, 1, 1] = cy * dy * cp - sy * sp * dp, -sy * dy
-    dE[:, 2, 0] = -cp * dp
-    omega = np.einsum("nij,nj->ni", E, Vd[:, 3:])
-    alpha = np.einsum("nij,nj->ni", E, Ad[:, 3:]) + np.einsum("nij,nj->ni", dE, Vd[:, 3:])
+    omega, alpha = euler_angular_motion(P[:, 3:], Vd[:, 3:], Ad[:, 3:])
+    kin = batch_kinematics(hexapod, P)
+    R, L, s, arms = kin.rotation, kin.lengths, kin.units, kin.arms
     pos = g.neutral_position + P[:, :3]
-    arms = np.einsum("nij,kj->nki", R, g.upper_joints)  # R p_k, (n, 6, 3)
-    S = pos[:, None, :] + arms - g.lower_joints
-    L = np.sqrt(np.einsum("nki,nki->nk", S, S))
     bad = (L < g.min_length) | (L > g.max_length) | ~np.isfinite(L)
     if bad.any():
         k = int(np.flatnonzero(bad.any(axis=1))[0])
         i = int(np.flatnonzero(bad[k])[0])
         raise StrokeError(i, float(L[k, i]), (float(g.min_length[i]), float(g.max_length[i])), float(t[k]))
-    s = S / L[..., None]
     qd = Vd[:, None, :3] + np.cross(omega[:, None, :], arms)
     Ld = np.einsum("nki,nki->nk", s, qd)
     sd = (qd - Ld[..., None] * s) / L[..., None]

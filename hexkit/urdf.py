@@ -16,12 +16,12 @@ URDF describes trees only, so the closed chain is written as an open tree plus c
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
 from .params import SRSParams
+from .rotations import rotation_to_euler
 
 __all__ = ["generate_urdf", "neutral_leg_frames", "write_urdf"]
 
@@ -36,14 +36,6 @@ def _f(x: float) -> str:
 
 def _vec(v) -> str:
     return " ".join(_f(x) for x in v)
-
-
-def _rpy_from_matrix(R: np.ndarray) -> np.ndarray:
-    """URDF rpy (R = Rz(y) Ry(p) Rx(r)) of a rotation matrix."""
-    pitch = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
-    roll = math.atan2(R[2, 1], R[2, 2])
-    yaw = math.atan2(R[1, 0], R[0, 0])
-    return np.array([roll, pitch, yaw])
 
 
 def neutral_leg_frames(params: SRSParams) -> np.ndarray:
@@ -98,7 +90,7 @@ def generate_urdf(params: SRSParams | None = None, name: str = "srs_hexapod") ->
         "  </link>\n",
     ]
     for i in range(6):
-        rpy = _rpy_from_matrix(frames[i])
+        rpy = rotation_to_euler(frames[i])
         lines += [
             f'  <joint name="leg{i}_u1" type="revolute"><parent link="world"/><child link="leg{i}_cross"/>'
             f'<origin xyz="{_vec(p.lower_joints[i])}" rpy="{_vec(rpy)}"/><axis xyz="1 0 0"/>'

@@ -98,6 +98,35 @@ def test_platform_only_batch_equals_core(hexapod, mp):
         assert _rel(Gs[i], hk.effectiveness_platform_only(hexapod, mp, pose_from_offset(hexapod, off))) < 1e-12
 
 
+def test_one_pose_routes_equal_the_batch_and_an_explicit_formula(hexapod, mp):
+    """The one-pose platform mass and G (effectiveness.platform_mass_matrix,
+    effectiveness_platform_only, which delegate to the batched code) equal the batch rows to
+    1e-15 relative, and match an independent construction: M_p = J^T diag(m, m, m, I_world) J
+    with J the CoG velocity map [I, -[R c_p]x; 0, I], and G = H^T inv(M_p) H (explicit inverse)
+    to 1e-13 relative."""
+    from hexkit.effectiveness import platform_mass_matrix
+
+    offsets = _reachable_offsets(hexapod, 20, 7)
+    kin = batch_kinematics(hexapod, offsets)
+    Mp_batch = cartesian_mass_batch(kin, mp)[0]
+    Gs_batch = effectiveness_batch(kin, Mp_batch)
+    for i, off in enumerate(offsets):
+        pose = pose_from_offset(hexapod, off)
+        Mp = platform_mass_matrix(mp, pose)
+        assert _rel(Mp, Mp_batch[i]) < 1e-15
+        G = hk.effectiveness_platform_only(hexapod, mp, pose)
+        assert _rel(G, Gs_batch[i]) < 1e-15
+        R = pose.rotation
+        c = R @ mp.platform_cog
+        J = np.eye(6)
+        J[:3, 3:] = -np.array([[0, -c[2], c[1]], [c[2], 0, -c[0]], [-c[1], c[0], 0]])  # v_cog = v - c x w
+        D = np.zeros((6, 6))
+        D[:3, :3], D[3:, 3:] = mp.platform_mass * np.eye(3), R @ mp.platform_inertia @ R.T
+        assert _rel(Mp, J.T @ D @ J) < 1e-14
+        H = leg_jacobian(inverse_kinematics(hexapod, pose))
+        assert _rel(G, H.T @ np.linalg.inv(J.T @ D @ J) @ H) < 1e-13
+
+
 def test_cond_at_neutral_matches_core_model(hexapod):
     """cond(G) at neutral from the conditioning map equals hexkit.conditioning of the Pinocchio G
     (1e-10 relative) and is 8.05 to its printed digits (core model tests: 8.0 +- 0.1, 8.05)."""
