@@ -32,6 +32,7 @@ import numpy as np
 
 from ._fastmath import skew
 from .errors import HexkitError, ParameterError, SingularPoseError, UnknownOptionError
+from .validate import MAX_POSES, integer, number
 from .model import HexapodModel
 from .newton_euler import MassProperties
 from .rotations import euler_to_rotation
@@ -83,8 +84,7 @@ def dof_index(name: str) -> int:
 
 
 def _check_range(dof: str, lo: float, hi: float) -> None:
-    if not (np.isfinite(lo) and np.isfinite(hi)):
-        raise ParameterError(dof, f"range [{lo}, {hi}] must be finite")
+    lo, hi = number(lo, f"{dof} range min"), number(hi, f"{dof} range max")
     if not lo < hi:
         raise ParameterError(dof, f"range [{lo}, {hi}] is empty or inverted (need min < max)")
 
@@ -111,9 +111,7 @@ def grid_offsets(axes: dict[str, tuple[float, float, int]], fixed: dict[str, flo
     for name, value in (fixed or {}).items():
         if name in axes:
             raise ParameterError(name, "is both a grid axis and a fixed offset")
-        if not np.isfinite(value):
-            raise ParameterError(name, f"fixed offset must be finite, got {value!r}")
-        base[dof_index(name)] = value
+        base[dof_index(name)] = number(value, f"{name} fixed offset")
     lines, idx = [], []
     for name, (lo, hi, n) in axes.items():
         i = dof_index(name)
@@ -137,8 +135,6 @@ def random_offsets(n: int, ranges: dict[str, tuple[float, float]], seed: int = 0
     Raises:
         ParameterError: n < 1, an empty or inverted range. UnknownOptionError: unknown DOF.
     """
-    from .validate import MAX_POSES, integer
-
     n = integer(n, "random", minimum=1, maximum=MAX_POSES)
     rng = np.random.default_rng(integer(seed, "seed", minimum=0))
     offsets = np.zeros((int(n), 6))

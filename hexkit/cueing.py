@@ -44,6 +44,7 @@ import numpy as np
 from .aircraft_motion import _FLIP, AircraftMotion, CueInputError
 from .errors import ParameterError, StrokeError
 from .rotations import euler_to_rotation
+from .validate import finite_array, number
 
 __all__ = ["AircraftMotion", "CueInputError", "CueResult", "HeadCues", "WashoutParams", "commanded_head_cues",
            "cue_extras", "head_cues", "head_cues_from_result", "washout"]
@@ -98,13 +99,12 @@ class WashoutParams:
     def __post_init__(self):
         for f in fields(self):
             v = getattr(self, f.name)
-            arr = np.asarray(v, dtype=float) if isinstance(v, (tuple, list, np.ndarray)) else None
             if f.name in ("tilt_lp_hz", "tilt_lp_damping", "tilt_rate_limit", "gravity"):
-                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                    raise ParameterError(f.name, f"must be a finite number > 0, got {v!r}")
+                object.__setattr__(self, f.name, number(v, f.name, minimum=0.0))
                 continue
-            if arr is None or arr.shape != (3,) or not np.all(np.isfinite(arr)):
+            if not isinstance(v, (tuple, list, np.ndarray)):
                 raise ParameterError(f.name, f"must be three finite numbers (x, y, z), got {v!r}")
+            arr = finite_array(v, f.name, 3)
             if f.name.startswith("gain") and np.any(arr < 0):
                 raise ParameterError(f.name, f"must be >= 0, got {v!r}")
             if (f.name.startswith("hp_")) and np.any(arr <= 0):

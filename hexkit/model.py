@@ -151,8 +151,9 @@ class HexapodModel:
     def with_platform_scale(self, scale: float) -> "HexapodModel":
         """A copy whose platform mass and inertia tensor are multiplied by ``scale`` (a uniform
         density change: the model a controller with a mass mismatch believes in)."""
-        if not (np.isfinite(scale) and scale > 0):
-            raise ModelError(f"platform mass scale must be finite and > 0, got {scale!r}")
+        from .validate import limited
+
+        scale = limited(scale, "mass_scale", "mass_scale")
         model = pin.Model(self.model)
         j = self.platform_joint_id
         I = model.inertias[j]

@@ -53,6 +53,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .errors import ParameterError
+from .validate import number
 
 __all__ = ["AccelerationStep", "DOFS", "DescribingFunction", "FREQUENCIES_HZ", "MotionTestReport",
            "QUICK_FREQUENCIES_HZ", "SinePoint", "certify", "dynamic_threshold", "measure_sine", "plan_cases"]
@@ -320,11 +321,10 @@ def certify(scenario, hexapod=None, quick: bool = False, frequencies=None, execu
     s = get_scenario(scenario) if isinstance(scenario, str) else scenario
     hexapod = hexapod or load()
     freqs = tuple(frequencies) if frequencies is not None else (QUICK_FREQUENCIES_HZ if quick else FREQUENCIES_HZ)
-    if not freqs or any(not (isinstance(f, (int, float)) and math.isfinite(f) and 0 < f <= 0.25 * s.rate_hz)
-                        for f in freqs):
-        raise ParameterError("frequencies", f"need finite frequencies in (0, rate/4 = {0.25 * s.rate_hz:g}] Hz, "
-                             f"got {freqs!r}")
-    freqs = tuple(sorted(set(float(f) for f in freqs)))
+    if not freqs:
+        raise ParameterError("frequencies", "need at least one frequency")
+    freqs = tuple(sorted(set(number(f, "frequencies", minimum=0.0, maximum=0.25 * s.rate_hz, unit="Hz")
+                             for f in freqs)))
     bad = [d for d in dofs if d not in DOFS]
     if bad or not dofs:
         raise ParameterError("dofs", f"must be some of {DOFS}, got {tuple(dofs)!r}")

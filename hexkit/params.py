@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ParameterError
+from .validate import finite_array, number
 
 __all__ = ["FrictionParams", "SRSParams"]
 
@@ -31,12 +32,7 @@ def _require(cond: bool, field: str, message: str) -> None:
 
 def _finite_positive(obj, names: tuple[str, ...]) -> None:
     for name in names:
-        value = getattr(obj, name)
-        _require(
-            isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value > 0,
-            name,
-            f"must be a finite number > 0, got {value!r}",
-        )
+        number(getattr(obj, name), name, minimum=0.0)
 
 
 @dataclass(frozen=True)
@@ -107,12 +103,9 @@ class SRSParams:
             ),
         )
         for name in ("platform_ixz", "gravity", "upper_pair_angle0_deg", "lower_pair_angle0_deg"):
-            value = getattr(self, name)
-            _require(math.isfinite(value), name, f"must be finite, got {value!r}")
+            number(getattr(self, name), name)
         _require(self.gravity >= 0, "gravity", f"must be >= 0, got {self.gravity}")
-        cog = tuple(self.platform_cog)
-        _require(len(cog) == 3 and all(math.isfinite(c) for c in cog), "platform_cog",
-                 f"must be 3 finite numbers, got {self.platform_cog!r}")
+        finite_array(self.platform_cog, "platform_cog", 3)
         _require(self.upper_spacing < 2 * self.upper_radius, "upper_spacing",
                  f"chord {self.upper_spacing} m must be < upper diameter {2 * self.upper_radius} m")
         _require(self.lower_spacing < 2 * self.lower_radius, "lower_spacing",
@@ -209,6 +202,5 @@ class FrictionParams:
 
     def __post_init__(self) -> None:
         for name in ("prismatic_viscous", "prismatic_coulomb", "gimbal_viscous", "gimbal_coulomb"):
-            value = getattr(self, name)
-            _require(math.isfinite(value) and value >= 0, name, f"must be finite and >= 0, got {value!r}")
+            number(getattr(self, name), name, minimum=0.0, inclusive_min=True)
         _finite_positive(self, ("smoothing_velocity",))

@@ -25,6 +25,7 @@ from .analysis import DOFS, batch_kinematics
 from .kinematics import Pose, Twist, inverse_kinematics, leg_jacobian, leg_velocity_product
 from .model import HexapodModel
 from .rotations import euler_angular_motion, euler_to_rotation
+from .validate import finite_array, number
 
 __all__ = [
     "Circle",
@@ -64,8 +65,6 @@ def _on_dof(dof: str, p: float, v: float, a: float) -> tuple[np.ndarray, np.ndar
 
 def _check_finite(obj, names):
     """Each field a finite real number (numpy scalars accepted, stored as float; no bools or strings)."""
-    from .validate import number
-
     for n in names:
         object.__setattr__(obj, n, number(getattr(obj, n), n))
 
@@ -201,17 +200,10 @@ class PoseSeries:
     def __init__(self, t, offsets):
         from scipy.interpolate import CubicSpline
 
-        try:
-            t = np.asarray(t, dtype=float)
-            offsets = np.asarray(offsets, dtype=float)
-        except (TypeError, ValueError):
-            raise HexkitError("pose series needs numbers: t (N,) and offsets (N, 6)") from None
-        if t.ndim != 1 or offsets.shape != (t.size, 6):
-            raise HexkitError(f"pose series needs t (N,) and offsets (N, 6), got {t.shape} and {offsets.shape}")
+        t = finite_array(t, "pose series t", (None,))
+        offsets = finite_array(offsets, "pose series offsets", (t.size, 6))
         if t.size < 4:
             raise HexkitError(f"pose series needs at least 4 samples, got {t.size}")
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(offsets))):
-            raise HexkitError("pose series contains non-finite values")
         if np.any(np.diff(t) <= 0):
             k = int(np.flatnonzero(np.diff(t) <= 0)[0])
             raise HexkitError(f"pose series times must increase strictly (row {k + 1}: t = {t[k + 1]})")

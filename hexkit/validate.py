@@ -27,7 +27,7 @@ except ImportError:  # pragma: no cover - numba is a declared dependency
     def njit(*args, **kwargs):
         return args[0] if args and callable(args[0]) else (lambda f: f)
 
-__all__ = ["LIMITS", "MAX_POSES", "MAX_STEPS", "check_steps", "integer", "limited", "name", "number", "pose_defect", "rotation", "vector"]
+__all__ = ["LIMITS", "MAX_POSES", "MAX_STEPS", "check_steps", "finite_array", "integer", "limited", "name", "number", "pose_defect", "rotation", "vector"]
 
 MAX_STEPS = 1_000_000
 MAX_POSES = 2_000_000
@@ -116,20 +116,52 @@ def name(value, field: str) -> str:
     return value
 
 
-def vector(value, field: str, size: int | tuple[int, ...]) -> np.ndarray:
-    """A finite float array of the given shape (``size`` an int means shape (size,))."""
-    shape = (size,) if isinstance(size, int) else tuple(size)
+def finite_array(value, field: str, shape: int | tuple | None = None, *, minimum: float | None = None,
+                 inclusive_min: bool = True, broadcast: bool = False) -> np.ndarray:
+    """``value`` as a finite float array (a new array, never a view of the input).
+
+    Args:
+        shape: Required shape: None (any), an int n for (n,), or a tuple whose entries are ints
+            or None (any length on that axis), e.g. ``(None, 6)``.
+        minimum: Lower bound of every element (``inclusive_min``: whether it may be equal).
+        broadcast: Accept a scalar for a fixed ``shape`` (every element the same).
+
+    Raises:
+        ParameterError: not numbers, wrong shape, a NaN or inf, or below ``minimum``; the
+            message names ``field`` and what was received.
+    """
+    want = (shape,) if isinstance(shape, int) else None if shape is None else tuple(shape)
     if isinstance(value, (str, bytes)) or value is None:
-        raise ParameterError(field, f"must be an array of shape {shape}, got {value!r}")
+        raise ParameterError(field, f"must be an array of numbers{_shape_text(want)}, got {value!r}")
     try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(field, f"must be an array of numbers of shape {shape}, got {type(value).__name__}") from None
-    if a.shape != shape:
-        raise ParameterError(field, f"must have shape {shape}, got {a.shape}")
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError(field, f"must be an array of numbers{_shape_text(want)}, got {type(value).__name__}") from None
+    if broadcast and a.ndim == 0 and want is not None and None not in want:
+        a = np.full(want, float(a))
+    if want is not None and (a.ndim != len(want) or any(w is not None and n != w for n, w in zip(a.shape, want))):
+        raise ParameterError(field, f"must have shape {_shape_name(want)}{' (or be a scalar)' if broadcast else ''}, "
+                                    f"got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ParameterError(field, f"must be finite, got {np.array2string(a, precision=4, threshold=12)}")
+    if minimum is not None and (np.any(a < minimum) if inclusive_min else np.any(a <= minimum)):
+        raise ParameterError(field, f"must be {'>=' if inclusive_min else '>'} {minimum:g} everywhere, got "
+                                    f"{np.array2string(a, precision=4, threshold=12)}")
     return a
+
+
+def _shape_name(shape: tuple) -> str:
+    return "(" + ", ".join("N" if w is None else str(w) for w in shape) + ("," if len(shape) == 1 else "") + ")"
+
+
+def _shape_text(shape: tuple | None) -> str:
+    return "" if shape is None else f" of shape {_shape_name(shape)}"
+
+
+def vector(value, field: str, size: int | tuple[int, ...]) -> np.ndarray:
+    """A finite float array of the given shape (``size`` an int means shape (size,));
+    :func:`finite_array` with a fixed shape."""
+    return finite_array(value, field, size)
 
 
 def rotation(value, field: str = "rotation", tol: float = 1e-6) -> np.ndarray:
