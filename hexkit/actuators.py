@@ -2,48 +2,16 @@
 
 The paper runs ideal force generators (the command is the leg force). Two models replace that:
 
-``"lag"``: a first-order lag with optional force and rate saturation, per leg,
+- ``"lag"``: a first-order lag, tau = 1 / (2 pi ``bandwidth_hz``), with optional force and
+  rate saturation, per leg; with the command held over a period its solution is closed-form
+  (:meth:`LagActuator.profile`), which the plant's RK4 stages evaluate at their own times;
+- ``"hydraulic"``: a force-controlled servo-hydraulic actuator (spool lag, valve flow with its
+  sqrt pressure law, oil compressibility, leakage, its own force loop with velocity
+  feed-forward; the load-pressure model of Merritt 1967), integrated jointly with the plant
+  (:func:`rk4_coupled`). Its default parameters (:class:`HydraulicParams`) are assumed values
+  for a SIMONA-class actuator, not SRS data.
 
-    dF/dt = sat_r((sat_F(u) - F) / tau),   tau = 1 / (2 pi bandwidth_hz),
-
-with u the command (held constant over the control period, zero-order hold), sat_F a clip to
-+-``force_limit_N`` and sat_r a clip to +-``rate_limit_N_per_s``. With the command held, the
-solution over a period is closed-form (:meth:`LagActuator.profile`): a ramp at the rate limit
-while |u - F| > r tau, then the exponential approach u - e exp(-s / tau). The plant's RK4 stages
-evaluate that profile at their own times, so the actuator evolves continuously and exactly
-inside the step. ``bandwidth_hz=None`` is an ideal generator (still subject to the saturations;
-a rate limit alone is a pure slew-rate limiter).
-
-``"hydraulic"``: a force-controlled servo-hydraulic actuator, the classical load-pressure model
-of a symmetric (double-rod) cylinder fed by a critically centred four-way servo valve
-(Merritt, *Hydraulic Control Systems*, 1967, ch. 5-6; Jelali and Kroll, *Hydraulic Servo-systems*,
-2003; the same structure as the actuator model of Huang, Pool, Stroosma and Chu, "Long-stroke
-hydraulic robot motion control with incremental nonlinear dynamic inversion", IEEE/ASME Trans.
-Mechatronics 24(1), 2019, whose pressure equation reads V/(4 beta) P_L' = Q - C_l P_L - A q'):
-
-    spool:     x_v' = (c - x_v) / tau_v,                x_v, c in [-1, 1] (normalised)
-    flow:      Q = Q_N x_v sqrt(max(0, P_s - sign(x_v) P_L) / dp_N)
-    pressure:  (V_t / (4 beta)) P_L' = Q - A L' - C_l P_L
-    force:     F = A P_L
-    servo:     c = sat_1(K_F (u - F) + (A L' + C_l P_L) / (Q_N sqrt((P_s - sign(q) P_L) / dp_N)))
-
-with the actuator's own force loop (proportional gain K_F, plus the usual velocity feed-forward
-that supplies the flow q = A L' + C_l P_L the moving piston displaces and the seals leak, with the
-valve's pressure-dependent flow gain compensated; switchable, ``velocity_feedforward``). K_F = 2 pi ``bandwidth_hz`` V_t / (4 beta A k_q), k_q = Q_N sqrt(P_s / dp_N),
-puts the pole of the linearised force loop (zero load, zero velocity, instantaneous spool) at
-``bandwidth_hz``. What this keeps that the lag does not: the spool lag, the valve flow
-saturation (a load-dependent force-rate limit), the force limit +-A P_s, the sqrt(P_s - P_L)
-flow nonlinearity, the oil compressibility coupling of force and leg velocity, leakage.
-
-This is an approximation and says so: the two chamber volumes are lumped into a constant V_t
-(exact at mid-stroke only; the oil-column stiffness really varies along the 1.15 m stroke),
-the supply pressure is constant (no accumulator or pump dynamics), valve lands are ideal
-(critically centred, no overlap, no hysteresis), the spool is first order, line dynamics and
-seal friction inside the actuator are ignored (the plant's prismatic friction stands for the
-latter). The default parameters are *assumed* values of the right order for a SIMONA-class
-actuator (about 7 kN static load per leg, 1.15 m stroke, 210 bar supply), not SRS data; each is a
-field of :class:`HydraulicParams`. Its state depends on the leg velocity, so it is integrated
-jointly with the plant (:func:`rk4_coupled`).
+The equations, the symbols and the approximations each model makes are in ``docs/actuators.md``.
 """
 
 from __future__ import annotations
