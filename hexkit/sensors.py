@@ -233,7 +233,7 @@ class LegSensor:
         p = self.params
         y = L + self._bias
         if p.noise_std:
-            y = y + self._rng.normal(0.0, p.noise_std, size=6)
+            y = y + self._rng.normal(0.0, p.noise_std, size=L.shape)
         if p.quantisation:
             y = np.round(y / p.quantisation) * p.quantisation
         return y

@@ -1,6 +1,6 @@
 """Tests of hexkit.analysis (workspace sampling, batched G, conditioning maps), hexkit.robustness
 (INDI margins and mass-scale bounds), hexkit.margin_study (prediction vs simulation) and
-hexkit.serial_robots (example-robot-data arms)."""
+hexkit.arms (example-robot-data arms)."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ from hexkit.kinematics import euler_to_rotation, inverse_kinematics, leg_jacobia
 from hexkit.margin_study import predict_bounds, simulate_margin
 from hexkit.newton_euler import MassProperties
 from hexkit.robustness import NOMINALS, Nominal, inner_radius, margin_map, stable_lambda_interval
-from hexkit.serial_robots import ROBOTS, load_robot, robots_dir, serial_conditioning
+from hexkit.arms import ROBOTS, load_robot, robots_dir, serial_conditioning
 
 # Offsets [x, y, z, roll, pitch, yaw] in [m, rad]: mostly inside the stroke, some outside.
 RANGES = dict(x=(-0.4, 0.4), y=(-0.4, 0.4), z=(-0.3, 0.3), roll=(-0.2, 0.2), pitch=(-0.2, 0.2), yaw=(-0.3, 0.3))

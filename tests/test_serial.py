@@ -1,4 +1,4 @@
-"""Serial arms (:mod:`hexkit.serial`): robots load from the installed example-robot-data, the
+"""Serial arms (:mod:`hexkit.arms`): robots load from the installed example-robot-data, the
 inertia mismatch is what it says, the RK4 plant is accurate, the INDI law and its tau_0
 alignment are as documented, and INDI tracks a UR5 joint reference through a 30 % inertia
 mismatch where computed torque does not."""
@@ -12,21 +12,22 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from hexkit.controllers import LoopGains
-from hexkit.errors import ModelError, ParameterError, UnknownOptionError
-from hexkit.sensors import SensorParams
-from hexkit.serial import (
-    JointMeasurement,
+from hexkit.arms import (
     JointSines,
     SerialComputedTorqueController,
     SerialIndiController,
-    _rk4,
     add_payload,
     compare_mismatch,
+    joint_sensor,
     load_serial_robot,
+    rk4_step,
     scale_inertias,
     simulate_serial,
 )
+from hexkit.controllers import LoopGains
+from hexkit.controllers.base import ReferenceSample
+from hexkit.errors import ModelError, ParameterError, UnknownOptionError
+from hexkit.sensors import Measurement, SensorParams
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +111,7 @@ def test_rk4_plant_matches_an_adaptive_reference(ur5):
     tau = np.array([1.0, 30.0, 10.0, 1.0, -1.0, 0.1])
     q, v = q0, v0
     for _ in range(1000):
-        q, v = _rk4(m, d, q, v, tau, 1e-3)
+        q, v = rk4_step(m, d, q, v, tau, 1e-3)
     sol = solve_ivp(lambda t, x: np.r_[x[6:], pin.aba(m, d, x[:6], x[6:], tau)], (0, 1.0), np.r_[q0, v0],
                     method="DOP853", rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(q, sol.y[:6, -1], atol=1e-9)
@@ -133,11 +134,11 @@ def test_indi_law_and_torque_alignment(ur5, sensor, synchronised, weights):
     ctl.reset(start)
     past = [start, start, start]  # newest first
     for k in range(4):
-        meas = JointMeasurement(k * 1e-3, rng.uniform(-1, 1, 6), rng.normal(size=6), rng.normal(size=6))
-        ref = (rng.uniform(-1, 1, 6), rng.normal(size=6), rng.normal(size=6))
-        nu = ref[2] + gains.kp * (ref[0] - meas.q) + gains.kd * (ref[1] - meas.qd)
+        meas = Measurement(k * 1e-3, rng.uniform(-1, 1, 6), rng.normal(size=6), rng.normal(size=6))
+        ref = ReferenceSample(k * 1e-3, rng.uniform(-1, 1, 6), rng.normal(size=6), rng.normal(size=6), None)
+        nu = ref.Ldd + gains.kp * (ref.L - meas.L) + gains.kd * (ref.Ld - meas.Ld)
         tau0 = sum(w * t for w, t in zip(weights, past))
-        expected = tau0 + _mass_matrix(nominal, meas.q) @ (nu - meas.qdd)
+        expected = tau0 + _mass_matrix(nominal, meas.L) @ (nu - meas.Ldd)
         got = ctl.step(meas, ref)
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-9)
         past = [got] + past[:2]
@@ -150,11 +151,11 @@ def test_computed_torque_law(ur5):
     nominal = scale_inertias(ur5.model, 0.8)
     gains = LoopGains()
     ctl = SerialComputedTorqueController(nominal, gains)
-    meas = JointMeasurement(0.0, rng.uniform(-1, 1, 6), rng.normal(size=6), rng.normal(size=6))
-    ref = (rng.uniform(-1, 1, 6), rng.normal(size=6), rng.normal(size=6))
-    nu = ref[2] + gains.kp * (ref[0] - meas.q) + gains.kd * (ref[1] - meas.qd)
-    h = pin.nonLinearEffects(nominal, nominal.createData(), meas.q, meas.qd)
-    np.testing.assert_allclose(ctl.step(meas, ref), _mass_matrix(nominal, meas.q) @ nu + h, rtol=1e-12, atol=1e-9)
+    meas = Measurement(0.0, rng.uniform(-1, 1, 6), rng.normal(size=6), rng.normal(size=6))
+    ref = ReferenceSample(0.0, rng.uniform(-1, 1, 6), rng.normal(size=6), rng.normal(size=6), None)
+    nu = ref.Ldd + gains.kp * (ref.L - meas.L) + gains.kd * (ref.Ld - meas.Ld)
+    h = pin.nonLinearEffects(nominal, nominal.createData(), meas.L, meas.Ld)
+    np.testing.assert_allclose(ctl.step(meas, ref), _mass_matrix(nominal, meas.L) @ nu + h, rtol=1e-12, atol=1e-9)
 
 
 def test_indi_tracks_ur5_through_30_percent_inertia_mismatch():
@@ -187,6 +188,31 @@ def test_noisy_sensor_is_seeded(ur5):
 
     a, b, c = run(1), run(1), run(2)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_arm_sensor_is_the_leg_sensor_on_n_channels():
+    """joint_sensor gives the hexapod's LegSensor on 7 channels: with a seeded noise the
+    measured values are q + bias + N(0, s) from that seed, and the second difference of three
+    exact quadratic samples returns their acceleration (to 1e-6 after division by dt^2)."""
+    from hexkit.sensors import LegSensor
+
+    dt, n = 1e-3, 7
+    sensor = joint_sensor(SensorParams(noise_std=1e-5, bias=0.01, seed=5), dt, n)
+    assert isinstance(sensor, LegSensor)
+    q0 = np.linspace(-1.0, 1.0, n)
+    sensor.reset(q0, np.zeros(n), np.zeros(n))
+    got = sensor.measure(0.0, q0, np.zeros(n), None).L
+    rng = np.random.default_rng(5)
+    for _ in range(2):  # the two history samples before t = 0 drew first
+        rng.normal(0.0, 1e-5, n)
+    np.testing.assert_allclose(got, q0 + 0.01 + rng.normal(0.0, 1e-5, n), rtol=0, atol=1e-15)
+    exact = joint_sensor(SensorParams(), dt, n)
+    acc = np.arange(1.0, n + 1.0)
+    exact.reset(q0, np.zeros(n), acc)
+    m = exact.measure(0.0, q0, np.zeros(n), None)
+    np.testing.assert_allclose(m.Ldd, acc, rtol=0, atol=1e-6)
+    with pytest.raises(ParameterError, match="bias"):
+        joint_sensor(SensorParams(bias=(0.0,) * 6), dt, n)
 
 
 @pytest.mark.parametrize("call, field", [
