@@ -245,34 +245,6 @@ class ModelData:
         self.prox = pin.ProximalSettings(1e-12, 0.0, 1)
 
 
-def _parse_closures(root: ET.Element, path: Path) -> list[tuple[str, str, str]]:
-    closures = []
-    for el in root.iter("loop_joint"):
-        name = el.get("name", "?")
-        f1, f2 = el.find("frame1"), el.find("frame2")
-        if el.get("type") != "spherical":
-            raise ModelError(f"{path}: closure {name!r} has type {el.get('type')!r}; only 'spherical' is supported")
-        if f1 is None or f2 is None or not f1.get("link") or not f2.get("link"):
-            raise ModelError(f"{path}: closure {name!r} needs <frame1 link=...> and <frame2 link=...>")
-        closures.append((name, f1.get("link"), f2.get("link")))
-    return closures
-
-
-def _check_tree(root: ET.Element, path: Path) -> None:
-    parents: dict[str, str] = {}
-    for j in root.iter("joint"):
-        child, parent = j.find("child"), j.find("parent")
-        if child is None or parent is None:
-            raise ModelError(f"{path}: joint {j.get('name')!r} lacks a parent or child")
-        c = child.get("link")
-        if c in parents:
-            raise ModelError(
-                f"{path}: link {c!r} has two parents (joints {parents[c]!r} and {j.get('name')!r}); "
-                "URDF holds trees only, write the second connection as a <loop_joint>"
-            )
-        parents[c] = j.get("name")
-
-
 def load(path: str | Path | None = None, gravity: float = 9.81) -> HexapodModel:
     """Load a hexapod URDF with ``<loop_joint>`` closures into a validated :class:`HexapodModel`.
 
@@ -304,11 +276,10 @@ def load(path: str | Path | None = None, gravity: float = 9.81) -> HexapodModel:
         raise ModelError(f"{path}: malformed XML: {exc}") from None
     if root.tag != "robot":
         raise ModelError(f"{path}: root element is <{root.tag}>, expected <robot>")
-    from .urdf_check import check_urdf
+    from .urdf_check import check_urdf, parse_closures
 
-    check_urdf(root, path)  # inertias, origins, links, mesh paths: errors that name the element
-    _check_tree(root, path)
-    closures = _parse_closures(root, path)
+    check_urdf(root, path)  # inertias, origins, links, tree, mesh paths: errors that name the element
+    closures = parse_closures(root, path)
     try:
         model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as exc:

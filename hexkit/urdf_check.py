@@ -5,7 +5,8 @@ link only generically; :func:`check_urdf` refuses them first:
 
 - every ``<origin xyz rpy>``, ``<axis xyz>``, ``<limit ...>`` and ``<mesh scale>`` holds finite
   numbers (the right count of them);
-- every joint's parent and child link exists; link names are unique;
+- every joint's parent and child link exists; link names are unique; no link has two parent
+  joints (a closure goes in a ``<loop_joint>``, read by :func:`parse_closures`);
 - ``<inertial>``: mass finite and >= 0; with mass > 0 the inertia tensor is positive definite and
   physical (each principal moment at most the sum of the other two, the triangle inequality of
   a real mass distribution); with mass 0 the tensor is zero;
@@ -24,7 +25,7 @@ import numpy as np
 
 from .errors import ModelError
 
-__all__ = ["check_urdf", "resolve_mesh"]
+__all__ = ["check_urdf", "parse_closures", "resolve_mesh"]
 
 _REL_TOL = 1e-9  # triangle inequality and definiteness, relative to the largest moment
 
@@ -127,6 +128,40 @@ def resolve_mesh(urdf_path: str | Path, filename: str, package_dirs: dict[str, s
     return found
 
 
+def parse_closures(root: ET.Element, path: Path) -> list[tuple[str, str, str]]:
+    """The ``<loop_joint>`` closures of a URDF as (name, frame1 link, frame2 link).
+
+    Raises:
+        ModelError: a closure that is not spherical or lacks a frame link, naming it.
+    """
+    closures = []
+    for el in root.iter("loop_joint"):
+        name = el.get("name", "?")
+        f1, f2 = el.find("frame1"), el.find("frame2")
+        if el.get("type") != "spherical":
+            raise ModelError(f"{path}: closure {name!r} has type {el.get('type')!r}; only 'spherical' is supported")
+        if f1 is None or f2 is None or not f1.get("link") or not f2.get("link"):
+            raise ModelError(f"{path}: closure {name!r} needs <frame1 link=...> and <frame2 link=...>")
+        closures.append((name, f1.get("link"), f2.get("link")))
+    return closures
+
+
+def _check_tree(root: ET.Element, path: Path) -> None:
+    # URDF holds trees: a link with two parent joints is a closure written as a tree joint.
+    parents: dict[str, str] = {}
+    for j in root.iter("joint"):
+        child, parent = j.find("child"), j.find("parent")
+        if child is None or parent is None:
+            raise ModelError(f"{path}: joint {j.get('name')!r} lacks a parent or child")
+        c = child.get("link")
+        if c in parents:
+            raise ModelError(
+                f"{path}: link {c!r} has two parents (joints {parents[c]!r} and {j.get('name')!r}); "
+                "URDF holds trees only, write the second connection as a <loop_joint>"
+            )
+        parents[c] = j.get("name")
+
+
 def check_urdf(root: ET.Element, path: Path) -> None:
     """Check the elements of a parsed URDF (see the module docstring).
 
@@ -177,3 +212,4 @@ def check_urdf(root: ET.Element, path: Path) -> None:
                     v = _floats(limit.get(attr), 1, f"{where} <limit>", path, attr)[0]
                     if attr in ("effort", "velocity") and v < 0:
                         raise ModelError(f"{path}: {where} <limit {attr}={limit.get(attr)!r}>: must be >= 0")
+    _check_tree(root, path)

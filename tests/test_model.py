@@ -159,25 +159,22 @@ def test_five_prismatic_joints_raises(tmp_path, urdf_text):
         hk.load(_write(tmp_path, text))
 
 
-def test_seven_prismatic_joints_raises(tmp_path, urdf_text):
-    """An extra prismatic joint (a seventh actuator) gives ModelError saying so."""
-    extra = ('  <joint name="extra_act" type="prismatic"><parent link="world"/><child link="extra"/>'
-             '<axis xyz="0 0 1"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>\n'
-             '  <link name="extra"><inertial><mass value="1"/>'
-             '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>\n</robot>')
-    text = _sub(urdf_text, r"</robot>", extra)
-    with pytest.raises(hk.ModelError, match=r"found 7 prismatic \(actuated\) joints, expected 6"):
-        hk.load(_write(tmp_path, text))
-
-
-def test_link_with_two_parents_raises(tmp_path, urdf_text):
-    """A second joint into leg0_sph (a closure written as a tree joint) gives ModelError naming
-    the link and both joints."""
-    extra = ('  <joint name="leg0_sph_again" type="fixed"><parent link="platform"/><child link="leg0_sph"/>'
-             '</joint>\n</robot>')
-    text = _sub(urdf_text, r"</robot>", extra)
-    with pytest.raises(hk.ModelError, match=r"link 'leg0_sph' has two parents \(joints 'leg0_sph_fixed' and "
-                                            r"'leg0_sph_again'\)"):
+@pytest.mark.parametrize("extra, match", [
+    pytest.param('  <joint name="extra_act" type="prismatic"><parent link="world"/><child link="extra"/>'
+                 '<axis xyz="0 0 1"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>\n'
+                 '  <link name="extra"><inertial><mass value="1"/>'
+                 '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>\n',
+                 r"found 7 prismatic \(actuated\) joints, expected 6", id="seventh actuator"),
+    pytest.param('  <joint name="leg0_sph_again" type="fixed"><parent link="platform"/><child link="leg0_sph"/>'
+                 '</joint>\n', r"link 'leg0_sph' has two parents \(joints 'leg0_sph_fixed' and 'leg0_sph_again'\)",
+                 id="closure as a tree joint"),
+])
+def test_extra_joint_raises(tmp_path, urdf_text, extra, match):
+    """An extra prismatic joint (a seventh actuator) gives ModelError saying so; a second joint
+    into leg0_sph (a closure written as a tree joint) gives ModelError naming the link and both
+    joints."""
+    text = _sub(urdf_text, r"</robot>", extra + "</robot>")
+    with pytest.raises(hk.ModelError, match=match):
         hk.load(_write(tmp_path, text))
 
 
