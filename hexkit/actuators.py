@@ -92,14 +92,13 @@ class HydraulicParams:
     velocity_feedforward: bool = True
 
     def __post_init__(self):
+        from .validate import number
+
         for name in ("piston_area_m2", "supply_pressure_Pa", "bulk_modulus_Pa", "total_volume_m3",
                      "rated_flow_m3_per_s", "rated_pressure_drop_Pa", "valve_bandwidth_hz"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ParameterError(name, f"must be a finite number > 0, got {v!r}")
-        v = self.leakage_m3_per_s_Pa
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-            raise ParameterError("leakage_m3_per_s_Pa", f"must be a finite number >= 0, got {v!r}")
+            object.__setattr__(self, name, number(getattr(self, name), name, minimum=0.0))
+        object.__setattr__(self, "leakage_m3_per_s_Pa", number(self.leakage_m3_per_s_Pa, "leakage_m3_per_s_Pa",
+                                                               minimum=0.0, inclusive_min=True))
 
     @property
     def hydraulic_stiffness_N_per_m(self) -> float:

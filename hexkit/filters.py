@@ -17,7 +17,6 @@ independent reference).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
@@ -39,11 +38,11 @@ def butterworth_coefficients(cutoff_hz: float, rate_hz: float, order: int = 2) -
     """
     from scipy.signal import butter
 
-    if not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz) and rate_hz > 0):
-        raise ParameterError("rate_hz", f"must be a finite number > 0, got {rate_hz!r}")
-    if not (isinstance(cutoff_hz, (int, float)) and math.isfinite(cutoff_hz) and 0 < cutoff_hz < 0.5 * rate_hz):
-        raise ParameterError("accel_filter_hz",
-                             f"must be finite, > 0 and below the Nyquist frequency {0.5 * rate_hz:g} Hz, got {cutoff_hz!r}")
+    from .validate import number
+
+    rate_hz = number(rate_hz, "rate_hz", minimum=0.0, unit="Hz")
+    cutoff_hz = number(cutoff_hz, "accel_filter_hz", minimum=0.0, maximum=0.5 * rate_hz, inclusive_max=False,
+                       unit="Hz (below the Nyquist frequency)")
     if not (isinstance(order, int) and order >= 1):
         raise ParameterError("order", f"must be an int >= 1, got {order!r}")
     b, a = butter(order, cutoff_hz, btype="low", fs=rate_hz)

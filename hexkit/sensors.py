@@ -25,7 +25,6 @@ Options beyond the paper:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -41,10 +40,9 @@ _MODES = ("difference", "true")
 
 
 def _vector3(obj, name: str) -> None:
-    v = getattr(obj, name)
-    arr = np.broadcast_to(np.asarray(v, dtype=float), (3,)) if np.ndim(v) == 0 else np.asarray(v, dtype=float)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ParameterError(name, f"must be a finite scalar or 3-vector, got {v!r}")
+    from .validate import finite_array
+
+    arr = finite_array(getattr(obj, name), name, 3, broadcast=True)
     object.__setattr__(obj, name, tuple(float(x) for x in arr))
 
 
@@ -149,19 +147,15 @@ class SensorParams:
     def __post_init__(self):
         if self.acceleration not in _MODES:
             raise UnknownOptionError("acceleration mode", self.acceleration, _MODES)
-        from .validate import integer, limited, number
+        from .validate import finite_array, integer, limited, number
 
         for name in ("noise_std", "quantisation"):  # numpy scalars accepted, stored as float
             object.__setattr__(self, name, number(getattr(self, name), name, minimum=0.0, maximum=1.0,
                                                   inclusive_min=True, unit="m"))
         if np.ndim(self.bias) == 0:
-            if not (isinstance(self.bias, (int, float)) and math.isfinite(self.bias)):
-                raise ParameterError("bias", f"must be finite, got {self.bias!r}")
+            object.__setattr__(self, "bias", number(self.bias, "bias", unit="m"))
         else:
-            b = np.asarray(self.bias, dtype=float)
-            if b.shape != (6,) or not np.all(np.isfinite(b)):
-                raise ParameterError("bias", f"must be a finite scalar or 6 values, got {self.bias!r}")
-            object.__setattr__(self, "bias", tuple(float(x) for x in b))
+            object.__setattr__(self, "bias", tuple(float(x) for x in finite_array(self.bias, "bias", 6)))
         object.__setattr__(self, "delay_samples", integer(self.delay_samples, "delay_samples", minimum=0, maximum=10_000))
         object.__setattr__(self, "seed", integer(self.seed, "seed", minimum=0))  # numpy's generators need >= 0
         if self.accel_filter_hz is not None:

@@ -67,10 +67,9 @@ def _limit(value, name: str) -> np.ndarray | None:
     """An actuator limit as a (6,) array of finite positive numbers, or None."""
     if value is None:
         return None
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (6,)) if np.ndim(value) == 0 else np.asarray(value, dtype=float)
-    if arr.shape != (6,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ParameterError(name, f"must be None, or a finite number > 0 (or six of them), got {value!r}")
-    return arr.copy()
+    from .validate import finite_array
+
+    return finite_array(value, name, 6, minimum=0.0, inclusive_min=False, broadcast=True)
 
 
 class Sample(NamedTuple):
@@ -269,22 +268,21 @@ class Simulation:
                  substeps: int = 1, start: str = "reference", trim_hexapod: HexapodModel | None = None,
                  force_limit=None, velocity_limit=None, plant: str = "kernel", verify_every: int = 1000,
                  verify_tol: float = 1e-9, engine: str = "auto"):
-        if not (np.isfinite(rate_hz) and rate_hz > 0):
-            raise ParameterError("rate_hz", f"must be finite and > 0, got {rate_hz!r}")
+        from .validate import limited, number
+
+        rate_hz = limited(rate_hz, "rate_hz", "rate_hz")
         if isinstance(substeps, bool) or not (isinstance(substeps, int) and substeps >= 1):
             raise ParameterError("substeps", f"must be an int >= 1, got {substeps!r}")
         if actuator is not None and not isinstance(actuator, ActuatorParams):
             raise ParameterError("actuator", f"must be None or an ActuatorParams, got {type(actuator).__name__}")
         self.actuator_params, self.substeps = actuator, substeps
-        if not (np.isfinite(divergence_limit) and divergence_limit > 0):
-            raise ParameterError("divergence_limit", f"must be finite and > 0, got {divergence_limit!r}")
+        divergence_limit = number(divergence_limit, "divergence_limit", minimum=0.0, unit="m")
         self.hexapod, self.controller, self.trajectory = hexapod, controller, trajectory
         self.dt = 1.0 / rate_hz
         self.sensor_params = sensor
         if isinstance(verify_every, bool) or not (isinstance(verify_every, int) and verify_every >= 0):
             raise ParameterError("verify_every", f"must be an int >= 0, got {verify_every!r}")
-        if not (isinstance(verify_tol, (int, float)) and np.isfinite(verify_tol) and verify_tol > 0):
-            raise ParameterError("verify_tol", f"must be a finite number > 0, got {verify_tol!r}")
+        verify_tol = number(verify_tol, "verify_tol", minimum=0.0)
         self.plant = make_plant(hexapod, friction, plant)
         self.plant_name = plant
         self.verify_every, self.verify_tol = verify_every if plant == "kernel" else 0, float(verify_tol)

@@ -8,7 +8,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from ..errors import ParameterError, UnknownOptionError
+from ..errors import UnknownOptionError
 from ..kinematics import Pose
 from ..sensors import Measurement
 

@@ -48,7 +48,7 @@ from ..actuators import ActuatorParams, LagActuator
 from .._kernels import spd_solve
 from ..dynamics import ReducedDynamics
 from ..effectiveness import effectiveness_pinocchio, effectiveness_platform_only
-from ..errors import ParameterError, SingularPoseError, UnknownOptionError
+from ..errors import SingularPoseError, UnknownOptionError
 from ..filters import ButterworthLowPass
 from ..kinematics import Pose
 from ..model import HexapodModel
@@ -104,8 +104,9 @@ class IndiController:
             raise UnknownOptionError("G source", g_source, G_SOURCES)
         if g_model not in G_MODELS:
             raise UnknownOptionError("G model", g_model, G_MODELS)
-        if not (isinstance(rate_hz, (int, float)) and np.isfinite(rate_hz) and rate_hz > 0):
-            raise ParameterError("rate_hz", f"must be a finite number > 0, got {rate_hz!r}")
+        from ..validate import limited
+
+        rate_hz = limited(rate_hz, "rate_hz", "rate_hz")
         self.hexapod, self.gains = hexapod, gains
         self.g_source, self.g_model, self.mass_scale = g_source, g_model, mass_scale
         self.synchronised, self.dt = synchronised, 1.0 / rate_hz

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..dynamics import ReducedDynamics
 from ..effectiveness import effectiveness_pinocchio
-from ..errors import ParameterError, SingularPoseError
+from ..errors import SingularPoseError
 from ..kinematics import Pose, Twist
 from ..model import HexapodModel
 
@@ -33,9 +33,9 @@ class PidGains:
     gravity_feedforward: bool = True
 
     def __post_init__(self):
-        v = self.bandwidth_hz
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ParameterError("bandwidth_hz", f"must be a finite number > 0, got {v!r}")
+        from ..validate import limited
+
+        object.__setattr__(self, "bandwidth_hz", limited(self.bandwidth_hz, "bandwidth_hz", "bandwidth_hz"))
 
 
 class PidController:
