@@ -94,11 +94,11 @@ class CompiledLoop:
                 if c._G_neutral is None:
                     c._G_neutral = c.nominal_effectiveness(c._neutral)
                 self.G_fixed = np.ascontiguousarray(c._G_neutral, dtype=float)
-            if c._plant is not None:
-                nominal = c._plant
-            else:
-                nominal = c.__dict__.setdefault("_layout_plant", ReducedDynamics(c.hexapod))
-                mp = c._mp
+            if c._G.plant is not None:
+                nominal = c._G.plant
+            else:  # the platform model needs the controller's geometry only (H)
+                nominal = sim.plant if c.hexapod is sim.hexapod else ReducedDynamics(c.hexapod)
+                mp = c._G.mass_properties
                 self.mp = np.concatenate([[mp.platform_mass], mp.platform_cog, np.ravel(mp.platform_inertia)])
         elif isinstance(c, NdiController):
             ci[L.CI_CONTROLLER] = 1

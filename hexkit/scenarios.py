@@ -25,6 +25,7 @@ from .controllers import IndiController, LoopGains, NdiController, PidController
 from .dynamics import PLANTS
 from .errors import ParameterError, UnknownOptionError
 from .model import HexapodModel
+from .nominal import NominalG
 from .params import FrictionParams
 from .sensors import SensorParams
 from .simulation import STARTS, Simulation
@@ -107,6 +108,7 @@ class Scenario:
         v = self.verify_every
         if isinstance(v, bool) or not (isinstance(v, int) and v >= 0):
             raise ParameterError("verify_every", f"must be an int >= 0, got {v!r}")
+        NominalG(self.g_source, self.g_model, self.mass_scale)  # checks the G_n options
         if self.loop not in LOOPS:
             raise UnknownOptionError("loop", self.loop, LOOPS)
         if self.indi_actuator is not None and not isinstance(self.indi_actuator, ActuatorParams):
@@ -125,6 +127,12 @@ class Scenario:
 
     def replace(self, **changes) -> "Scenario":
         return dataclasses.replace(self, **changes)
+
+    @property
+    def nominal(self) -> NominalG:
+        """The controller's G_n specification (its fields ``g_source``, ``g_model``,
+        ``mass_scale``; kept flat so that sweeps and the CLI name them directly)."""
+        return NominalG(self.g_source, self.g_model, self.mass_scale)
 
     def simulation(self, hexapod: HexapodModel) -> Simulation:
         """A ready-to-run :class:`Simulation` of this scenario."""
@@ -152,8 +160,8 @@ def build_controller(s: Scenario, hexapod: HexapodModel):
     """The controller a scenario describes."""
     if s.controller == "indi":
         model = (s.indi_actuator or s.actuator) if s.indi_actuator_model else None
-        return IndiController(hexapod, s.gains, s.g_source, s.g_model, s.mass_scale, s.sensor, s.synchronised,
-                              rate_hz=s.rate_hz, actuator=model, f0_timing=s.f0_timing, f0_filter=s.f0_filter)
+        return IndiController(hexapod, s.gains, sensor=s.sensor, synchronised=s.synchronised, rate_hz=s.rate_hz,
+                              actuator=model, f0_timing=s.f0_timing, f0_filter=s.f0_filter, nominal=s.nominal)
     if s.controller == "ndi":
         return NdiController(hexapod, s.gains, s.mass_scale)
     return PidController(hexapod, s.pid_gains, s.mass_scale)

@@ -46,13 +46,11 @@ import numpy as np
 
 from ..actuators import ActuatorParams, LagActuator
 from .._kernels import spd_solve
-from ..dynamics import ReducedDynamics
-from ..effectiveness import effectiveness_pinocchio, effectiveness_platform_only
-from ..errors import SingularPoseError, UnknownOptionError
+from ..errors import ParameterError, SingularPoseError, UnknownOptionError
 from ..filters import ButterworthLowPass
 from ..kinematics import Pose
 from ..model import HexapodModel
-from ..newton_euler import MassProperties
+from ..nominal import G_MODELS, G_SOURCES, NominalG  # the G_n options live in hexkit.nominal
 from ..sensors import SensorParams
 from .base import LoopGains
 
@@ -60,8 +58,6 @@ __all__ = ["F0_TIMINGS", "G_MODELS", "G_SOURCES", "IndiController", "resolve_f0"
 
 F0_TIMINGS = ("aligned", "last")
 
-G_SOURCES = ("state", "setpoint", "neutral")
-G_MODELS = ("full", "platform")
 
 
 def resolve_f0(synchronised: bool, f0_timing: str | None = None, f0_filter: bool | None = None):
@@ -85,35 +81,32 @@ class IndiController:
     Args:
         hexapod: The (true-geometry) model; its inertias are the nominal ones.
         gains: Outer loop, Eq. (17).
-        g_source: Where G_n is evaluated: "state", "setpoint" or "neutral".
-        g_model: "full" (legs included) or "platform" (platform only, simplified M_s).
-        mass_scale: Nominal platform mass and inertia / true ones.
+        g_source, g_model, mass_scale: Shorthand for ``nominal`` (where G_n is evaluated, with
+            which model, nominal / true platform mass; :class:`hexkit.nominal.NominalG`).
         sensor: The sensor the measured acceleration comes from (for the F_0 alignment).
         synchronised: Align F_0 with the acceleration estimate (default) or use F_{k-1}.
         rate_hz: Control rate in [Hz] (for the acceleration filter and the actuator model).
         actuator: Nominal actuator model (None: ideal force generators, the paper).
         f0_timing: "aligned" or "last" (None: from ``synchronised``).
         f0_filter: Filter F_0 like the acceleration (None: from ``synchronised``).
+        nominal: The G_n specification (instead of the three shorthands).
     """
 
     def __init__(self, hexapod: HexapodModel, gains: LoopGains = LoopGains(), g_source: str = "state",
                  g_model: str = "full", mass_scale: float = 1.0, sensor: SensorParams = SensorParams(),
                  synchronised: bool = True, rate_hz: float = 1000.0, actuator: ActuatorParams | None = None,
-                 f0_timing: str | None = None, f0_filter: bool | None = None):
-        if g_source not in G_SOURCES:
-            raise UnknownOptionError("G source", g_source, G_SOURCES)
-        if g_model not in G_MODELS:
-            raise UnknownOptionError("G model", g_model, G_MODELS)
+                 f0_timing: str | None = None, f0_filter: bool | None = None, nominal: NominalG | None = None):
         from ..validate import limited
 
+        if nominal is None:
+            nominal = NominalG(g_source, g_model, mass_scale)
+        elif (g_source, g_model, mass_scale) != ("state", "full", 1.0):
+            raise ParameterError("nominal", "give either nominal or g_source / g_model / mass_scale, not both")
         rate_hz = limited(rate_hz, "rate_hz", "rate_hz")
-        self.hexapod, self.gains = hexapod, gains
-        self.g_source, self.g_model, self.mass_scale = g_source, g_model, mass_scale
+        self.hexapod, self.gains, self.nominal = hexapod, gains, nominal
         self.synchronised, self.dt = synchronised, 1.0 / rate_hz
-        self.name = f"INDI ({g_source} G, {g_model} model, mass x{mass_scale:g})"
-        nominal = hexapod.with_platform_scale(mass_scale) if mass_scale != 1.0 else hexapod
-        self._plant = ReducedDynamics(nominal) if g_model == "full" else None  # compiled, same physics
-        self._mp = MassProperties.from_model(nominal)
+        self.name = f"INDI ({nominal.label})"
+        self._G = nominal.evaluator(hexapod)
         self._true_acc = sensor.acceleration == "true"
         f0_timing, f0_filter, use_model = resolve_f0(synchronised, f0_timing, f0_filter)
         self.f0_timing, self.f0_filter = f0_timing, f0_filter
@@ -153,11 +146,21 @@ class IndiController:
         self._G_neutral = None
         self.last_G = None
 
+    @property
+    def g_source(self) -> str:
+        return self.nominal.source
+
+    @property
+    def g_model(self) -> str:
+        return self.nominal.model
+
+    @property
+    def mass_scale(self) -> float:
+        return self.nominal.mass_scale
+
     def nominal_effectiveness(self, pose: Pose) -> np.ndarray:
         """G_n at ``pose`` (6, 6) [1/kg]."""
-        if self._plant is not None:
-            return effectiveness_pinocchio(self._plant, pose)
-        return effectiveness_platform_only(self.hexapod, self._mp, pose)
+        return self._G(pose)
 
     def reset(self, forces: np.ndarray) -> None:
         forces = np.asarray(forces, dtype=float)
