@@ -2,65 +2,36 @@
 
 The paper runs ideal force generators (the command is the leg force). Two models replace that:
 
-``"lag"``: a first-order lag with optional force and rate saturation, per leg,
+- ``"lag"``: a first-order lag, tau = 1 / (2 pi ``bandwidth_hz``), with optional force and
+  rate saturation, per leg; with the command held over a period its solution is closed-form
+  (:meth:`LagActuator.profile`), which the plant's RK4 stages evaluate at their own times;
+- ``"hydraulic"``: a force-controlled servo-hydraulic actuator (spool lag, valve flow with its
+  sqrt pressure law, oil compressibility, leakage, its own force loop with velocity
+  feed-forward; the load-pressure model of Merritt 1967), integrated jointly with the plant
+  (:func:`rk4_coupled`). Its default parameters (:class:`HydraulicParams`) are assumed values
+  for a SIMONA-class actuator, not SRS data.
 
-    dF/dt = sat_r((sat_F(u) - F) / tau),   tau = 1 / (2 pi bandwidth_hz),
-
-with u the command (held constant over the control period, zero-order hold), sat_F a clip to
-+-``force_limit_N`` and sat_r a clip to +-``rate_limit_N_per_s``. With the command held, the
-solution over a period is closed-form (:meth:`LagActuator.profile`): a ramp at the rate limit
-while |u - F| > r tau, then the exponential approach u - e exp(-s / tau). The plant's RK4 stages
-evaluate that profile at their own times, so the actuator evolves continuously and exactly
-inside the step. ``bandwidth_hz=None`` is an ideal generator (still subject to the saturations;
-a rate limit alone is a pure slew-rate limiter).
-
-``"hydraulic"``: a force-controlled servo-hydraulic actuator, the classical load-pressure model
-of a symmetric (double-rod) cylinder fed by a critically centred four-way servo valve
-(Merritt, *Hydraulic Control Systems*, 1967, ch. 5-6; Jelali and Kroll, *Hydraulic Servo-systems*,
-2003; the same structure as the actuator model of Huang, Pool, Stroosma and Chu, "Long-stroke
-hydraulic robot motion control with incremental nonlinear dynamic inversion", IEEE/ASME Trans.
-Mechatronics 24(1), 2019, whose pressure equation reads V/(4 beta) P_L' = Q - C_l P_L - A q'):
-
-    spool:     x_v' = (c - x_v) / tau_v,                x_v, c in [-1, 1] (normalised)
-    flow:      Q = Q_N x_v sqrt(max(0, P_s - sign(x_v) P_L) / dp_N)
-    pressure:  (V_t / (4 beta)) P_L' = Q - A L' - C_l P_L
-    force:     F = A P_L
-    servo:     c = sat_1(K_F (u - F) + (A L' + C_l P_L) / (Q_N sqrt((P_s - sign(q) P_L) / dp_N)))
-
-with the actuator's own force loop (proportional gain K_F, plus the usual velocity feed-forward
-that supplies the flow q = A L' + C_l P_L the moving piston displaces and the seals leak, with the
-valve's pressure-dependent flow gain compensated; switchable, ``velocity_feedforward``). K_F = 2 pi ``bandwidth_hz`` V_t / (4 beta A k_q), k_q = Q_N sqrt(P_s / dp_N),
-puts the pole of the linearised force loop (zero load, zero velocity, instantaneous spool) at
-``bandwidth_hz``. What this keeps that the lag does not: the spool lag, the valve flow
-saturation (a load-dependent force-rate limit), the force limit +-A P_s, the sqrt(P_s - P_L)
-flow nonlinearity, the oil compressibility coupling of force and leg velocity, leakage.
-
-This is an approximation and says so: the two chamber volumes are lumped into a constant V_t
-(exact at mid-stroke only; the oil-column stiffness really varies along the 1.15 m stroke),
-the supply pressure is constant (no accumulator or pump dynamics), valve lands are ideal
-(critically centred, no overlap, no hysteresis), the spool is first order, line dynamics and
-seal friction inside the actuator are ignored (the plant's prismatic friction stands for the
-latter). The default parameters are *assumed* values of the right order for a SIMONA-class
-actuator (about 7 kN static load per leg, 1.15 m stroke, 210 bar supply), not SRS data; each is a
-field of :class:`HydraulicParams`. Its state depends on the leg velocity, so it is integrated
-jointly with the plant (:func:`rk4_coupled`).
+The equations, the symbols and the approximations each model makes are in ``docs/actuators.md``.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable, NamedTuple
+from typing import Callable, NamedTuple, Protocol
 
 import numpy as np
 
 from .errors import ParameterError, UnknownOptionError
+from .state import normalise_quaternion
 
 __all__ = [
     "ACTUATOR_MODELS",
+    "Actuator",
     "ActuatorParams",
     "HydraulicActuator",
     "HydraulicParams",
+    "IdealActuator",
     "IntervalForces",
     "LagActuator",
     "make_actuator",
@@ -121,14 +92,13 @@ class HydraulicParams:
     velocity_feedforward: bool = True
 
     def __post_init__(self):
+        from .validate import number
+
         for name in ("piston_area_m2", "supply_pressure_Pa", "bulk_modulus_Pa", "total_volume_m3",
                      "rated_flow_m3_per_s", "rated_pressure_drop_Pa", "valve_bandwidth_hz"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ParameterError(name, f"must be a finite number > 0, got {v!r}")
-        v = self.leakage_m3_per_s_Pa
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-            raise ParameterError("leakage_m3_per_s_Pa", f"must be a finite number >= 0, got {v!r}")
+            object.__setattr__(self, name, number(getattr(self, name), name, minimum=0.0))
+        object.__setattr__(self, "leakage_m3_per_s_Pa", number(self.leakage_m3_per_s_Pa, "leakage_m3_per_s_Pa",
+                                                               minimum=0.0, inclusive_min=True))
 
     @property
     def hydraulic_stiffness_N_per_m(self) -> float:
@@ -289,6 +259,22 @@ class LagActuator:
         self.force = np.asarray(out.end, dtype=float).copy()
         return out
 
+    def drive(self, plant, x: np.ndarray, command: np.ndarray, t: float, dt: float,
+              substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """The :class:`Actuator` step: the lag's force depends on time only, so each RK4 step
+        of the plant gets its stage values (``plant.step_profile`` when the plant has it)."""
+        profile = self.profile(command)
+        fast = getattr(plant, "step_profile", None)
+        h = dt / substeps
+        for i in range(substeps):
+            s0 = i * h
+            if fast is not None:
+                x = fast(x, profile(s0), profile(s0 + 0.5 * h), profile(s0 + h), h, t + s0)
+            else:
+                x = plant.step(x, lambda ts, _x: profile(ts - t), h, t + s0)
+        iv = self.advance(command, dt)
+        return x, 0.5 * (iv.rising + iv.falling)
+
 
 class HydraulicActuator:
     """The servo-hydraulic model of the module docstring; state z = [x_v (6), P_L (6)].
@@ -364,9 +350,72 @@ class HydraulicActuator:
         dz[n:] = self.c_p * (Q - h.piston_area_m2 * leg_rates - h.leakage_m3_per_s_Pa * P_L)
         return dz
 
+    def drive(self, plant, x: np.ndarray, command: np.ndarray, t: float, dt: float,
+              substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """The :class:`Actuator` step: plant and actuator integrated together
+        (:func:`rk4_coupled`), the leg rates from the plant at each stage.
 
-def make_actuator(params: ActuatorParams, n: int = 6) -> LagActuator | HydraulicActuator:
-    """The propagator of ``params``."""
+        Raises:
+            HexkitError: the plant or actuator state became non-finite.
+        """
+        from .errors import HexkitError
+
+        u = self.clip_command(command)
+        z = self.z
+        h = dt / substeps
+        mean = np.zeros(6)
+
+        def leg_rates(xs):
+            return plant.leg_state(np.asarray(xs, dtype=float))[1].copy()
+        for _ in range(substeps):
+            x, z, m = rk4_coupled(lambda xs, zs: plant.derivative(xs, self.force_of(zs)),
+                                  lambda xs, zs: self.derivative(zs, u, leg_rates(xs)), x, z, h, mean_of=self.force_of)
+            mean += m / substeps
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
+            raise HexkitError(f"plant or actuator state became non-finite at t = {t + dt:.4f} s")
+        self.z = z
+        return x, mean
+
+
+class Actuator(Protocol):
+    """What the simulation needs of an actuator: ``reset``, the applied ``force`` and ``drive``."""
+
+    force: np.ndarray
+
+    def reset(self, force: np.ndarray, leg_rates: np.ndarray | None = None) -> None:
+        """Start holding ``force`` (6,) [N] with the legs moving at ``leg_rates`` [m/s]."""
+        ...
+
+    def drive(self, plant, x: np.ndarray, command: np.ndarray, t: float, dt: float,
+              substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """Hold ``command`` (6,) [N] from time ``t`` for ``dt`` [s] on ``plant`` from state
+        ``x`` (``substeps`` RK4 steps); moves the actuator's state and returns the plant state
+        after it and the mean applied force over the period (6,) [N]."""
+        ...
+
+
+class IdealActuator:
+    """Ideal force generators (the paper): the applied force is the command."""
+
+    def __init__(self, n: int = 6):
+        self.force = np.zeros(n)
+
+    def reset(self, force: np.ndarray, leg_rates: np.ndarray | None = None) -> None:
+        self.force = np.asarray(force, dtype=float).copy()
+
+    def drive(self, plant, x: np.ndarray, command: np.ndarray, t: float, dt: float,
+              substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        h = dt / substeps
+        for i in range(substeps):
+            x = plant.step(x, command, h, t + i * h)
+        self.force = np.asarray(command, dtype=float).copy()
+        return x, command
+
+
+def make_actuator(params: ActuatorParams | None, n: int = 6) -> Actuator:
+    """The propagator of ``params`` (None: :class:`IdealActuator`)."""
+    if params is None:
+        return IdealActuator(n)
     if params.model == "hydraulic":
         return HydraulicActuator(params, n)
     return LagActuator(params, n)
@@ -378,7 +427,7 @@ def rk4_coupled(f_x: Callable[[np.ndarray, np.ndarray], np.ndarray],
                 mean_of: Callable[[np.ndarray], np.ndarray] | None = None):
     """One classical RK4 step of the joint system x' = f_x(x, z), z' = f_z(x, z).
 
-    The plant part x is the 13-vector of :mod:`hexkit.dynamics`; its quaternion (x[3:7]) is
+    The plant part x is the 13-vector of :mod:`hexkit.state`; its quaternion is
     renormalised after the step, as :meth:`hexkit.dynamics.ConstrainedDynamics.step` does.
 
     Returns:
@@ -394,7 +443,7 @@ def rk4_coupled(f_x: Callable[[np.ndarray, np.ndarray], np.ndarray],
     k4x, k4z = f_x(x4, z4), f_z(x4, z4)
     x_out = x + dt / 6.0 * (k1x + 2 * k2x + 2 * k3x + k4x)
     z_out = z + dt / 6.0 * (k1z + 2 * k2z + 2 * k3z + k4z)
-    x_out[3:7] /= np.linalg.norm(x_out[3:7])
+    normalise_quaternion(x_out)
     if mean_of is None:
         return x_out, z_out
     mean = (mean_of(z) + 2.0 * mean_of(z2) + 2.0 * mean_of(z3) + mean_of(z4)) / 6.0

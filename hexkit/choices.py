@@ -1,14 +1,18 @@
 """Names of simulation options, kept apart from the heavy modules that implement them.
 
-The frozen parameter types (:class:`hexkit.scenarios.Scenario`) check their fields against these
-when they are built, which happens on ``import hexkit.scenarios``; keeping the names here lets
+The frozen parameter types (:class:`hexkit.scenarios.Scenario`, the trajectories) check their
+fields against these when they are built, which happens on ``import hexkit.scenarios``; keeping the names here lets
 ``hexkit scenarios`` list the presets without loading Pinocchio or numba.
 :mod:`hexkit.dynamics` and :mod:`hexkit.simulation` re-export them.
 """
 
 from __future__ import annotations
 
-__all__ = ["PLANTS", "STARTS"]
+__all__ = ["DOFS", "PLANTS", "STARTS"]
+
+DOFS = ("x", "y", "z", "roll", "pitch", "yaw")
+"""The platform's degrees of freedom, in the order of every offset vector [m, m, m, rad, rad, rad]
+(:mod:`hexkit.analysis` and :mod:`hexkit.trajectories` re-export it)."""
 
 PLANTS = ("kernel", "pinocchio")
 """Plants of :func:`hexkit.dynamics.make_plant`: the compiled reduced-coordinate kernel,

@@ -26,6 +26,7 @@ from .errors import HexkitError
 from .kinematics import Pose, Twist, checked_pose, configuration, inverse_kinematics, platform_state
 from .model import HexapodModel
 from .params import FrictionParams
+from .state import OMEGA, POSITION, QUATERNION, VELOCITY, normalise_quaternion
 
 __all__ = ["ConstrainedDynamics", "PLANTS", "PlantAcceleration", "ReducedDynamics", "make_plant", "state_from_pose", "state_to_pose_twist"]
 
@@ -62,8 +63,8 @@ def state_from_pose(pose: Pose, twist: Twist | None = None) -> np.ndarray:
 
 def state_to_pose_twist(x: np.ndarray) -> tuple[Pose, Twist]:
     """Inverse of :func:`state_from_pose` (the quaternion need not be normalised)."""
-    R = pin.Quaternion(x[3:7]).normalized().matrix()  # the 4-vector is xyzw
-    return Pose(x[0:3], R), Twist(x[7:10], x[10:13])
+    R = pin.Quaternion(x[QUATERNION]).normalized().matrix()  # the 4-vector is xyzw
+    return Pose(x[POSITION], R), Twist(x[VELOCITY], x[OMEGA])
 
 
 class ConstrainedDynamics:
@@ -123,7 +124,7 @@ class ConstrainedDynamics:
         a = self._evaluate(x, forces)
         out = np.empty(13)
         platform_rates(x, a, self._layout.ff_v, out)
-        return PlantAcceleration(out[7:10], out[10:13], a[self.hexapod.act_idx_v], self._q.copy(), self._v.copy())
+        return PlantAcceleration(out[VELOCITY], out[OMEGA], a[self.hexapod.act_idx_v], self._q.copy(), self._v.copy())
 
     def closure_residual(self) -> float:
         """Largest closure gap [m] of the configuration used by the last :meth:`accelerations`."""
@@ -161,7 +162,7 @@ class ConstrainedDynamics:
         x4 = x + dt * k3
         k4 = self.derivative(x4, f(t + dt, x4))
         out = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        out[3:7] /= np.linalg.norm(out[3:7])
+        normalise_quaternion(out)
         if not np.isfinite(out.sum()):
             raise HexkitError(f"plant state became non-finite at t = {t + dt:.4f} s")
         return out
@@ -177,28 +178,35 @@ class ConstrainedDynamics:
         return float(kin), float(pot)
 
 
-_ANNOUNCED = False
+_ANNOUNCED: set[str] = set()
 
 
-def _announce_compilation() -> None:
-    """Say so on stderr, once per process, when the compiled kernels are not in numba's cache
-    yet (the first run on a machine compiles them, about 10-30 s). numba caches next to the
-    package (``hexkit/__pycache__``) or, for a read-only install, in its user-wide cache
-    (``NUMBA_CACHE_DIR`` or the platform's user cache directory)."""
-    global _ANNOUNCED
-    if _ANNOUNCED:
+def _announce_compilation(what: str = "plant") -> None:
+    """Say so on stderr, once per process and kernel, when a compiled kernel is not in numba's
+    cache yet (the first run on a machine compiles it: the plant about 10-20 s, the closed loop
+    about 30-60 s). numba caches next to the package (``hexkit/__pycache__``) or, for a
+    read-only install, in its user-wide cache (``NUMBA_CACHE_DIR`` if set, else the platform's
+    user cache directory, e.g. ``~/.cache/numba``).
+
+    Args:
+        what: "plant" (:func:`hexkit._reduced.packed_eval`) or "loop" (:func:`hexkit._loop.run_loop`).
+    """
+    if what in _ANNOUNCED:
         return
-    _ANNOUNCED = True
+    _ANNOUNCED.add(what)
     try:
         import os
         import sys
 
-        from ._reduced import packed_eval
-
-        index = packed_eval._cache._cache_file._index_path  # numba internals: best effort only
+        if what == "loop":
+            from ._loop import run_loop as kernel
+        else:
+            from ._reduced import packed_eval as kernel
+        index = kernel._cache._cache_file._index_path  # numba internals: best effort only
         if not os.path.exists(index):
-            print(f"hexkit: compiling the plant kernels for this machine (first run only, 10-30 s; cached in "
-                  f"{os.path.dirname(index)})", file=sys.stderr, flush=True)
+            label = "closed-loop kernel (30-60 s)" if what == "loop" else "plant kernels (10-20 s)"
+            print(f"hexkit: compiling the {label} for this machine, first run only; cached in "
+                  f"{os.path.dirname(index)}", file=sys.stderr, flush=True)
     except Exception:  # noqa: BLE001 - a message, never a failure
         pass
 
@@ -259,7 +267,7 @@ class ReducedDynamics(ConstrainedDynamics):
         x = platform_state(pose, twist)
         F = np.asarray(forces, dtype=float)
         out = self._call(x, F, F, F, 0.0, 0, 0.0)  # also leaves q, v of x in self._q, self._v
-        return PlantAcceleration(out[7:10], out[10:13], self._ddq[self.hexapod.act_idx_v], self._q.copy(),
+        return PlantAcceleration(out[VELOCITY], out[OMEGA], self._ddq[self.hexapod.act_idx_v], self._q.copy(),
                                  self._v.copy())
 
     def derivative(self, x: np.ndarray, forces: np.ndarray) -> np.ndarray:

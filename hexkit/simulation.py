@@ -47,7 +47,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .actuators import ActuatorParams, HydraulicActuator, make_actuator, rk4_coupled
+from .actuators import ActuatorParams, make_actuator
 from .controllers.base import Controller, ReferenceSample
 from .dynamics import ConstrainedDynamics, make_plant, state_from_pose, state_to_pose_twist
 from .errors import DivergenceError, HexkitError, ParameterError, StrokeError, UnknownOptionError
@@ -55,6 +55,7 @@ from .kinematics import Pose, Twist, configuration, inverse_kinematics, leg_jaco
 from .model import HexapodModel
 from .params import FrictionParams
 from .sensors import LegSensor, SensorParams
+from .state import parts
 from .trajectories import Trajectory, leg_reference, platform_reference, sample_leg_reference
 
 __all__ = ["STARTS", "Sample", "SimResult", "Simulation", "saturation_notes"]
@@ -66,10 +67,9 @@ def _limit(value, name: str) -> np.ndarray | None:
     """An actuator limit as a (6,) array of finite positive numbers, or None."""
     if value is None:
         return None
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (6,)) if np.ndim(value) == 0 else np.asarray(value, dtype=float)
-    if arr.shape != (6,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ParameterError(name, f"must be None, or a finite number > 0 (or six of them), got {value!r}")
-    return arr.copy()
+    from .validate import finite_array
+
+    return finite_array(value, name, 6, minimum=0.0, inclusive_min=False, broadcast=True)
 
 
 class Sample(NamedTuple):
@@ -256,6 +256,9 @@ class Simulation:
             ``pin.constraintDynamics`` every this many samples (0: never; default 1000, once per
             simulated second at 1 kHz); a relative disagreement above ``verify_tol`` stops the run.
         verify_tol: That tolerance (relative to the largest derivative component).
+        engine: How :meth:`run` steps: "auto" (the compiled loop of :mod:`hexkit.engine` when
+            the set-up allows it, else the Python loop), "compiled" (refuse a set-up it cannot
+            run) or "python" (:meth:`step` per sample). :meth:`step` is always the Python loop.
     """
 
     def __init__(self, hexapod: HexapodModel, controller: Controller, trajectory: Trajectory,
@@ -264,23 +267,22 @@ class Simulation:
                  name: str = "custom", meta: dict | None = None, actuator: ActuatorParams | None = None,
                  substeps: int = 1, start: str = "reference", trim_hexapod: HexapodModel | None = None,
                  force_limit=None, velocity_limit=None, plant: str = "kernel", verify_every: int = 1000,
-                 verify_tol: float = 1e-9):
-        if not (np.isfinite(rate_hz) and rate_hz > 0):
-            raise ParameterError("rate_hz", f"must be finite and > 0, got {rate_hz!r}")
+                 verify_tol: float = 1e-9, engine: str = "auto"):
+        from .validate import limited, number
+
+        rate_hz = limited(rate_hz, "rate_hz", "rate_hz")
         if isinstance(substeps, bool) or not (isinstance(substeps, int) and substeps >= 1):
             raise ParameterError("substeps", f"must be an int >= 1, got {substeps!r}")
         if actuator is not None and not isinstance(actuator, ActuatorParams):
             raise ParameterError("actuator", f"must be None or an ActuatorParams, got {type(actuator).__name__}")
         self.actuator_params, self.substeps = actuator, substeps
-        if not (np.isfinite(divergence_limit) and divergence_limit > 0):
-            raise ParameterError("divergence_limit", f"must be finite and > 0, got {divergence_limit!r}")
+        divergence_limit = number(divergence_limit, "divergence_limit", minimum=0.0, unit="m")
         self.hexapod, self.controller, self.trajectory = hexapod, controller, trajectory
         self.dt = 1.0 / rate_hz
         self.sensor_params = sensor
         if isinstance(verify_every, bool) or not (isinstance(verify_every, int) and verify_every >= 0):
             raise ParameterError("verify_every", f"must be an int >= 0, got {verify_every!r}")
-        if not (isinstance(verify_tol, (int, float)) and np.isfinite(verify_tol) and verify_tol > 0):
-            raise ParameterError("verify_tol", f"must be a finite number > 0, got {verify_tol!r}")
+        verify_tol = number(verify_tol, "verify_tol", minimum=0.0)
         self.plant = make_plant(hexapod, friction, plant)
         self.plant_name = plant
         self.verify_every, self.verify_tol = verify_every if plant == "kernel" else 0, float(verify_tol)
@@ -292,6 +294,11 @@ class Simulation:
         self.start, self.trim_hexapod = start, trim_hexapod or hexapod
         self.force_limit = _limit(force_limit, "force_limit")
         self.velocity_limit = _limit(velocity_limit, "velocity_limit")
+        from .engine import ENGINES
+
+        if engine not in ENGINES:
+            raise UnknownOptionError("engine", engine, ENGINES)
+        self.engine = engine
         self.reset()
 
     def reset(self) -> None:
@@ -313,11 +320,9 @@ class Simulation:
         self.F = np.linalg.solve(plant.effectiveness(), Ldd - acc.leg)
         if self.force_limit is not None:
             self.F = np.clip(self.F, -self.force_limit, self.force_limit)
-        self.actuator = None
-        if self.actuator_params is not None:
-            self.actuator = make_actuator(self.actuator_params)
-            self.actuator.reset(self.F, Ld)
-            self.F = self.actuator.force.copy()
+        self.actuator = make_actuator(self.actuator_params)
+        self.actuator.reset(self.F, Ld)
+        self.F = self.actuator.force.copy()
         self.F_cmd = self.F.copy()
         self.sensor = LegSensor(self.sensor_params, self.dt, self.hexapod.model.gravity.linear)
         self.sensor.reset(L, Ld, Ldd)
@@ -394,7 +399,7 @@ class Simulation:
             raise DivergenceError(f"diverged at t = {t:.4f} s: {exc}", t) from None
         residual = self.plant.closure_residual()
         self.x, self.F_cmd = x_next, F
-        self.F = F if self.actuator is None else self.actuator.force.copy()
+        self.F = self.actuator.force.copy()
         self.k += 1
         return Sample(t, L, Ld, reference.L, reference.Ld, applied, pose, twist, reference.pose, residual, F)
 
@@ -429,41 +434,8 @@ class Simulation:
 
     def _advance(self, F: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
         """The plant (and actuator) state one control period on, the command ``F`` held, and the
-        mean applied force over the period."""
-        n, act = self.substeps, self.actuator
-        h = self.dt / n
-        x = self.x
-        if act is None:
-            for i in range(n):
-                x = self.plant.step(x, F, h, t + i * h)
-            return x, F
-        if isinstance(act, HydraulicActuator):
-            u = act.clip_command(F)
-            z = act.z
-            mean = np.zeros(6)
-            for _ in range(n):
-                x, z, m = rk4_coupled(lambda xs, zs: self.plant.derivative(xs, act.force_of(zs)),
-                                      lambda xs, zs: act.derivative(zs, u, self._leg_rates(xs)), x, z, h,
-                                      mean_of=act.force_of)
-                mean += m / n
-            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
-                raise HexkitError(f"plant or actuator state became non-finite at t = {t + self.dt:.4f} s")
-            act.z = z
-            return x, mean
-        profile = act.profile(F)
-        fast = getattr(self.plant, "step_profile", None)
-        for i in range(n):
-            if fast is not None:  # the lag's force depends on time only: give RK4 its stage values
-                s0 = i * h
-                x = fast(x, profile(s0), profile(s0 + 0.5 * h), profile(s0 + h), h, t + s0)
-            else:
-                x = self.plant.step(x, lambda ts, _x: profile(ts - t), h, t + i * h)
-        iv = act.advance(F, self.dt)
-        return x, 0.5 * (iv.rising + iv.falling)
-
-    def _leg_rates(self, x: np.ndarray) -> np.ndarray:
-        """L_dot (6,) [m/s] at plant state ``x`` (the compiled tree map, H^T x_dot)."""
-        return self.plant.leg_state(np.asarray(x, dtype=float))[1].copy()
+        mean applied force over the period (:meth:`hexkit.actuators.Actuator.drive`)."""
+        return self.actuator.drive(self.plant, self.x, F, t, self.dt, self.substeps)
 
     def _log_final_row(self, log: dict, i: int, x: np.ndarray, ref, t: float) -> int:
         """Log the state at which a run stopped (so the summary includes the error that stopped
@@ -478,10 +450,22 @@ class Simulation:
         log["L"][i], log["Ldot"][i] = legs.lengths, leg_jacobian(legs).T @ twist.vector()
         log["L_ref"][i], log["Ldot_ref"][i] = ref.L[i], ref.Ld[i]
         log["F"][i], log["F_cmd"][i] = self.F, self.F_cmd
-        log["platform_position"][i], log["platform_quat_xyzw"][i] = x[:3], x[3:7] / np.linalg.norm(x[3:7])
-        log["platform_velocity"][i], log["platform_omega"][i] = x[7:10], x[10:13]
+        _log_state(log, i, x)
         log["closure_residual"][i] = self.hexapod.closure_residuals(self.plant.workspace, q).max()
         return 1
+
+    def _compiled_loop(self):
+        """The compiled loop for :meth:`run` (None: the Python loop), per ``engine``."""
+        if self.engine == "python":
+            return None
+        from .engine import CompiledLoop, unsupported
+
+        why = unsupported(self)
+        if why is None:
+            return CompiledLoop(self)
+        if self.engine == "compiled":
+            raise ParameterError("engine", f"the compiled loop cannot run this simulation: {why}")
+        return None
 
     def run(self, duration: float, progress: bool = False, raise_on_divergence: bool = False) -> SimResult:
         """Run ``duration`` [s] from the current state; checks the whole reference against the
@@ -510,8 +494,14 @@ class Simulation:
 
             bar = tqdm(total=n, desc=self.name, unit="step", leave=False, mininterval=0.5, disable=None)
         diverged, message, done = False, "", 0
+        compiled = self._compiled_loop()
         start = time.perf_counter()
-        for i in range(n):
+        if compiled is not None:
+            done, message = compiled.run(ref, log, n, bar)
+            diverged = bool(message)
+            if diverged and done < n:
+                done += self._log_final_row(log, done, self.x, ref, times[done])
+        for i in range(n if compiled is None else 0):
             x = self.x
             try:
                 s = self.step(ReferenceSample(times[i], ref.L[i], ref.Ld[i], ref.Ldd[i], Pose(ref.position[i], ref.rotation[i])))
@@ -520,8 +510,7 @@ class Simulation:
                 done = i + self._log_final_row(log, i, x, ref, times[i])
                 break
             log["L"][i], log["Ldot"][i], log["L_ref"][i], log["Ldot_ref"][i], log["F"][i] = s.L, s.Ld, s.L_ref, s.Ld_ref, s.F
-            log["platform_position"][i], log["platform_quat_xyzw"][i] = x[:3], x[3:7] / np.linalg.norm(x[3:7])
-            log["platform_velocity"][i], log["platform_omega"][i] = x[7:10], x[10:13]
+            _log_state(log, i, x)
             log["closure_residual"][i] = s.residual
             log["F_cmd"][i] = s.F_cmd
             done = i + 1
@@ -532,12 +521,13 @@ class Simulation:
             bar.close()
         from . import __version__
 
-        meta = dict(self.meta, controller=getattr(self.controller, "name", type(self.controller).__name__),
+        meta = dict(self.meta, controller=self.controller.name,
                     rate_hz=1.0 / self.dt, hexkit_version=__version__, urdf=str(self.hexapod.urdf_path))
         if self.substeps != 1:
             meta["plant_substeps"] = self.substeps
         meta["plant"] = self.plant_name
-        F_cmd = None if self.actuator is None else log["F_cmd"][:done]
+        meta["engine"] = "python" if compiled is None else "compiled"
+        F_cmd = None if self.actuator_params is None else log["F_cmd"][:done]
         saturation = {"force_limit_N": None if self.force_limit is None else float(self.force_limit.min()),
                       "force_saturated_samples": self.n_force_saturated,
                       "velocity_limit_m_per_s": None if self.velocity_limit is None else float(self.velocity_limit.min()),
@@ -550,6 +540,15 @@ class Simulation:
         if diverged and raise_on_divergence:
             raise DivergenceError(message, float(times[done]) if done < n else float(times[-1]), result)
         return result
+
+
+_STATE_LOGS = ("platform_position", "platform_quat_xyzw", "platform_velocity", "platform_omega")
+
+
+def _log_state(log: dict, i, x: np.ndarray) -> None:
+    """Row(s) ``i`` of the state logs from plant state(s) ``x`` (13,) (:func:`hexkit.state.parts`)."""
+    for key, value in zip(_STATE_LOGS, parts(x)):
+        log[key][i] = value
 
 
 def saturation_notes(summary: dict) -> list[str]:

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
-from ..errors import ParameterError, UnknownOptionError
+from ..errors import UnknownOptionError
 from ..sensors import Measurement
 
 if TYPE_CHECKING:  # annotations only; kinematics loads Pinocchio
@@ -39,9 +39,18 @@ class ReferenceSample(NamedTuple):
 
 
 class Controller(Protocol):
-    """A leg-force controller: ``reset`` before a run, then ``step`` once per control sample."""
+    """A leg-force controller: ``reset`` before a run, then ``step`` once per control sample.
+
+    Attributes:
+        name: One line naming the controller and its options (logged with every run).
+        last_G: The G_n (6, 6) [1/kg] the last ``step`` inverted, or None (before the first
+            step, or a controller without one, e.g. PID). Read by the viewer's condition
+            readout; after a compiled :meth:`hexkit.simulation.Simulation.run` it is the G_n of
+            the run's last sample.
+    """
 
     name: str
+    last_G: np.ndarray | None
 
     def reset(self, forces: np.ndarray) -> None:
         """Start a run with the actuators holding ``forces`` (6,) [N]."""
@@ -119,6 +128,6 @@ class PidGains:
     gravity_feedforward: bool = True
 
     def __post_init__(self):
-        v = self.bandwidth_hz
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ParameterError("bandwidth_hz", f"must be a finite number > 0, got {v!r}")
+        from ..validate import limited
+
+        object.__setattr__(self, "bandwidth_hz", limited(self.bandwidth_hz, "bandwidth_hz", "bandwidth_hz"))
