@@ -17,6 +17,7 @@ _LAZY = {
     "ActuatorParams": "actuators",
     "AircraftMotion": "aircraft_motion",
     "Circle": "trajectories",
+    "ConditionReport": "condition_report",
     "ConditioningMap": "analysis",
     "ConstrainedDynamics": "dynamics",
     "ConvergenceError": "errors",
