@@ -37,7 +37,8 @@ from ._loop_parts import (CF_ACT_LIMIT, CF_ACT_RATE, CF_ACT_TAU, CF_CTRL_LIMIT, 
                           CI_SENSOR_FILTER, CI_SENSOR_TRUE, CI_SUBSTEPS, CI_VELOCITY_LIMIT, biquad, clip,
                           coupled_rk4, derivative, gap, lag_at, lag_interval, platform_mass, rk4, tree,
                           virtual_control, work)
-from ._reduced import _placements, _reduced_mass, _unpack, effectiveness_of
+from ._packed import _unpack, effectiveness_of
+from ._reduced import _placements, _reduced_mass
 
 __all__ = ["run_loop"]
 
@@ -269,7 +270,7 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
 
     Args:
         p_ints, p_floats / n_ints, n_floats: the true plant / the controller's nominal model,
-            packed (:func:`hexkit._reduced.pack`).
+            packed (:func:`hexkit._packed.pack`).
         ci, cf: the configuration (``CI_*`` / ``CF_*`` of :mod:`hexkit._loop_parts`).
         limits: (stroke (2, 6), force limit (6,), velocity limit (6,)).
         gl: Gauss-Legendre nodes and weights of the lag's interval forces.

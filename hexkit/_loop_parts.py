@@ -2,7 +2,7 @@
 layout, the plant model as one tuple, and the filter and actuator kernels, each the compiled
 twin of a Python class (named in its docstring; the tests compare the two loops).
 
-A model is the tuple of :func:`hexkit._reduced._unpack` (``P``) with its work buffers
+A model is the tuple of :func:`hexkit._packed._unpack` (``P``) with its work buffers
 (:func:`work`, ``W``), so the kernels pass two names instead of forty arrays.
 """
 
@@ -29,9 +29,6 @@ CI_FORCE_LIMIT, CI_VELOCITY_LIMIT, CI_PID_FF, CI_HYD_FF, CI_F0_DELAY, CI_SIZE = 
  CF_ACT_RATE, CF_ACT_LIMIT, CF_HYD_AREA, CF_HYD_PS, CF_HYD_QN, CF_HYD_DPN, CF_HYD_KQ, CF_HYD_CP, CF_HYD_KF,
  CF_HYD_TAUV, CF_HYD_LEAK, CF_FK_TOL, CF_SIZE) = range(23)
 
-# Gauss-Legendre nodes and weights on [0, 1] (as hexkit.actuators).
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
-GL_X, GL_W = 0.5 * (_GL_X + 1.0), 0.5 * _GL_W
 
 
 # ----------------------------------------------------------------------------- the model tuple

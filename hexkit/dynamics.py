@@ -189,7 +189,7 @@ def _announce_compilation(what: str = "plant") -> None:
     user cache directory, e.g. ``~/.cache/numba``).
 
     Args:
-        what: "plant" (:func:`hexkit._reduced.packed_eval`) or "loop" (:func:`hexkit._loop.run_loop`).
+        what: "plant" (:func:`hexkit._packed.packed_eval`) or "loop" (:func:`hexkit._loop.run_loop`).
     """
     if what in _ANNOUNCED:
         return
@@ -201,7 +201,7 @@ def _announce_compilation(what: str = "plant") -> None:
         if what == "loop":
             from ._loop import run_loop as kernel
         else:
-            from ._reduced import packed_eval as kernel
+            from ._packed import packed_eval as kernel
         index = kernel._cache._cache_file._index_path  # numba internals: best effort only
         if not os.path.exists(index):
             label = "closed-loop kernel (30-60 s)" if what == "loop" else "plant kernels (10-20 s)"
@@ -225,7 +225,7 @@ class ReducedDynamics(ConstrainedDynamics):
     """
 
     def __init__(self, hexapod: HexapodModel, friction: FrictionParams | None = None):
-        from ._reduced import JointTable, pack
+        from ._packed import JointTable, pack
 
         _announce_compilation()
         super().__init__(hexapod, friction)
@@ -242,7 +242,7 @@ class ReducedDynamics(ConstrainedDynamics):
         self._aux = np.zeros(37)  # G (row-major) and the closure gap of the last evaluation
 
     def _call(self, x, F0, Fm, F1, dt: float, mode: int, t: float) -> np.ndarray:
-        from ._reduced import packed_eval
+        from ._packed import packed_eval
 
         x = np.asarray(x, dtype=float)
         out = np.empty(13)

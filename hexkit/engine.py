@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .actuators import HydraulicActuator, IdealActuator, IntervalForces, LagActuator
+from .actuators import GL_NODES, GL_WEIGHTS, HydraulicActuator, IdealActuator, IntervalForces, LagActuator
 from .controllers import IndiController, NdiController, PidController
 from .errors import ConvergenceError, DivergenceError, StrokeError
 from .state import OMEGA, POSITION, QUATERNION, SIZE, VELOCITY
@@ -130,7 +130,7 @@ class CompiledLoop:
         self.f_lim = np.full(6, np.inf) if sim.force_limit is None else np.broadcast_to(sim.force_limit, (6,)).astype(float)
         self.v_lim = np.full(6, np.inf) if sim.velocity_limit is None else np.broadcast_to(sim.velocity_limit, (6,)).astype(float)
         self.bias = np.broadcast_to(np.asarray(sp.bias, dtype=float), (6,)).copy()
-        self.gl = (L.GL_X.copy(), L.GL_W.copy())
+        self.gl = (GL_NODES.copy(), GL_WEIGHTS.copy())  # the lag interval forces' quadrature
 
     # ------------------------------------------------------------------ state in / out
     def load(self) -> None:
