@@ -249,7 +249,33 @@ def _manifest_files(manifest: Path) -> set[str]:
     return {f for f in files if isinstance(f, str) and f and Path(f).name == f and not f.startswith(".")}
 
 
-def write_paper_outputs(rep: PaperReproduction, outdir: str | Path, parameters: dict | None = None) -> dict:
+def _draw(job: tuple) -> None:
+    """One figure job (name of a :mod:`hexkit.plots` function, its arguments, its keywords)."""
+    from . import plots
+
+    name, args, kwargs = job
+    getattr(plots, name)(*args, **kwargs)
+
+
+def _draw_all(jobs: list, workers: int | None) -> None:
+    """Draw the figure jobs, on ``workers`` processes (default: one per CPU; 0 or 1: here).
+    Figures cost 0.5-1 s each in matplotlib, as much as all the compiled runs together."""
+    import os
+
+    n = min(len(jobs), os.cpu_count() or 1) if workers is None else min(workers, len(jobs))
+    if n <= 1:
+        for job in jobs:
+            _draw(job)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn")) as pool:
+        list(pool.map(_draw, jobs))  # re-raises a figure's error here
+
+
+def write_paper_outputs(rep: PaperReproduction, outdir: str | Path, parameters: dict | None = None,
+                        workers: int | None = None) -> dict:
     """Write every file of a reproduction into ``outdir`` (created if missing): per run its
     ``.npz`` and tracking figure, Fig. 4 of paper-nominal on each loop, Figs. 5-7, the summary
     chart and the comparison figure, then the manifest ``summary.json`` (module docstring).
@@ -257,11 +283,11 @@ def write_paper_outputs(rep: PaperReproduction, outdir: str | Path, parameters: 
     Args:
         parameters: Replace the reproduction's ``parameters`` in the manifest (e.g. a command
             line).
+        workers: Processes drawing the figures (default: one per CPU; 0: in this process).
 
     Returns:
         The manifest: :meth:`PaperReproduction.to_json` with ``files``.
     """
-    from . import plots
     from .io import write_json
     from .scenarios import get_scenario
 
@@ -279,23 +305,26 @@ def write_paper_outputs(rep: PaperReproduction, outdir: str | Path, parameters: 
     obj = rep.to_json()
     if parameters is not None:
         obj["parameters"] = parameters
+    jobs: list = []
     for r in rep.results():
         r.save(out(f"{r.scenario}.npz"))
-        plots.plot_tracking(r, out(f"{r.scenario}.png"), title=f"{r.scenario}: {get_scenario(r.scenario).description}")
+        jobs.append(("plot_tracking", (r, out(f"{r.scenario}.png")),
+                     {"title": f"{r.scenario}: {get_scenario(r.scenario).description}"}))
     pairs = {p.name: p for p in rep.pairs}
     if "paper-nominal" in pairs:
         p = pairs["paper-nominal"]
         for r, loop, name in ((p.ideal, "ideal", "ideal loop"), (p.srs, "srs", "SRS-like loop")):
             if r is not None:
-                plots.plot_leg_lengths(r, out(f"fig4_lengths_{loop}.png"),
-                                       title=f"Fig. 4 form: {r.scenario} ({name}), leg length tracking")
+                jobs.append(("plot_leg_lengths", (r, out(f"fig4_lengths_{loop}.png")),
+                             {"title": f"Fig. 4 form: {r.scenario} ({name}), leg length tracking"}))
     for fig, name, title in _FIGURES:
         if name in pairs:
             p = pairs[name]
-            plots.plot_leg_errors([r for r in (p.ideal, p.srs) if r is not None], out(f"{fig}_errors.png"),
-                                  title=f"{title}: tracking error per leg, ideal and SRS-like loops")
-    plots.plot_paper_summary(obj["scenarios"], out("summary.png"))
-    plots.plot_comparison(rep.results(), out("comparison.png"))
+            jobs.append(("plot_leg_errors", ([r for r in (p.ideal, p.srs) if r is not None], out(f"{fig}_errors.png")),
+                         {"title": f"{title}: tracking error per leg, ideal and SRS-like loops"}))
+    jobs.append(("plot_paper_summary", (obj["scenarios"], out("summary.png")), {}))
+    jobs.append(("plot_comparison", (rep.results(), out("comparison.png")), {}))
+    _draw_all(jobs, workers)
     for name in previous - set(written) - {manifest.name}:  # the previous run's, not rewritten now
         (outdir / name).unlink(missing_ok=True)
     obj["files"] = sorted(written)

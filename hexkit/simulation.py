@@ -372,7 +372,7 @@ class Simulation:
         wall = time.perf_counter() - start
         if bar is not None:
             bar.close()
-        from . import __version__
+        from ._version import __version__
 
         meta = dict(self.meta, controller=self.controller.name,
                     rate_hz=1.0 / self.dt, hexkit_version=__version__, urdf=str(self.hexapod.urdf_path))

@@ -36,7 +36,7 @@ def run(args) -> int:
     total = len(paper.paper_plan(args.scenarios, extra)) * args.duration
     with progress_bar(total, "hexkit paper", "s", not args.no_progress) as progress:
         rep = paper.reproduce_paper(args.duration, args.scenarios, extra, workers=args.workers, progress=progress)
-    obj = paper.write_paper_outputs(rep, args.outdir, {**cli_parameters(args), **rep.parameters})
+    obj = paper.write_paper_outputs(rep, args.outdir, {**cli_parameters(args), **rep.parameters}, workers=args.workers)
     if args.json:
         write_json(args.json, obj)
     print()
