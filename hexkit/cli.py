@@ -40,13 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"hexkit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in _COMMANDS:
-        try:
-            mod = importlib.import_module(f"hexkit.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"hexkit.commands.{name}":
-                continue  # subcommand not built yet
-            raise
-        mod.add_parser(sub)
+        importlib.import_module(f"hexkit.commands.{name}").add_parser(sub)
     return parser
 
 

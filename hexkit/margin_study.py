@@ -10,7 +10,10 @@ DOFs (0.1 mm / 0.1 mrad, 20 ms, at t = 20 ms). The difference of the two force h
 the loop's free response to the pulse: the forced response to the trajectory and the start-up
 transient cancel, so its envelope decays (converged) or grows (diverged) at the loop's spectral
 radius, which is measured by a log-linear fit over the second half of the run and compared with
-the predicted one. A run stopped by the simulator's divergence check counts as diverged.
+the predicted one. A run stopped by the simulator's divergence check counts as diverged. The
+runs of each step (the pair of one k; the four of the two k around a predicted boundary) are a
+plan of named scenarios on the study engine (:func:`hexkit.sweeps.map_scenarios`), so they run
+at once on local processes.
 The acceleration scheme follows the margin: "true" runs with ``SensorParams(acceleration="true")``
 (F_0 = F_{k-1}), "sync" with the default second-difference sensor and synchronised F_0.
 """
@@ -41,6 +44,7 @@ __all__ = [
     "nominal_of",
     "predict_bounds",
     "simulate_margin",
+    "simulate_margins",
 ]
 
 SIDES = ("lower", "upper")
@@ -161,41 +165,66 @@ def _growth(d: np.ndarray, window: int = 20) -> float:
     return float(math.exp(slope))
 
 
-def simulate_margin(hexapod: HexapodModel, k: float, scheme: str, scenario: str | Scenario = "paper-setpoint",
-                    duration: float = 0.6) -> MarginRun:
-    """Run the scenario at mass scale ``k`` with and without the reference pulse (see the
-    module docstring) and classify the loop as converged or diverged."""
+def simulate_margins(hexapod: HexapodModel, ks, scheme: str, scenario: str | Scenario = "paper-setpoint",
+                     duration: float = 0.6, workers: int | None = None, executor=None) -> list[MarginRun]:
+    """Run the scenario at each mass scale of ``ks`` with and without the reference pulse (see
+    the module docstring), all runs at once on the study engine (:func:`hexkit.sweeps.map_scenarios`),
+    and classify each loop as converged or diverged.
+
+    Raises:
+        ParameterError: a mass scale not finite and > 0. HexkitError: a run failed.
+    """
+    from .errors import HexkitError
+    from .sweeps import map_scenarios
+
     _check_scheme(scheme)
-    if not (math.isfinite(k) and k > 0):
-        raise ParameterError("mass_scale", f"must be finite and > 0, got {k!r}")
-    sc = _scenario(scenario, k, scheme)
-    predicted = float(np.nanmax(_reference_margin(hexapod, sc, duration)[1].rho_loop[scheme]))
-    base = sc.simulation(hexapod).run(duration)
-    pulsed = sc.replace(trajectory=Pulse(sc.trajectory)).simulation(hexapod).run(duration)
-    err = float(np.abs(base.error).max()) if base.steps else float("nan")
-    if base.diverged or pulsed.diverged:
-        return MarginRun(k, scheme, False, math.inf, predicted, True, base.message or pulsed.message, err)
-    rate = _growth(pulsed.F - base.F)
-    return MarginRun(k, scheme, rate < 1.0, rate, predicted, False, "", err)
+    scenarios = []
+    for k in ks:
+        if not (math.isfinite(k) and k > 0):
+            raise ParameterError("mass_scale", f"must be finite and > 0, got {k!r}")
+        sc = _scenario(scenario, k, scheme)
+        scenarios += [sc, sc.replace(trajectory=Pulse(sc.trajectory))]
+    outs = map_scenarios(scenarios, duration, executor=executor, workers=workers, full=True, hexapod=hexapod)
+    for out in outs:
+        if isinstance(out, HexkitError):
+            raise out
+    runs = []
+    for i, k in enumerate(ks):
+        base, pulsed = outs[2 * i], outs[2 * i + 1]
+        predicted = float(np.nanmax(_reference_margin(hexapod, scenarios[2 * i], duration)[1].rho_loop[scheme]))
+        err = float(np.abs(base.error).max()) if base.steps else float("nan")
+        if base.diverged or pulsed.diverged:
+            runs.append(MarginRun(k, scheme, False, math.inf, predicted, True, base.message or pulsed.message, err))
+            continue
+        rate = _growth(pulsed.F - base.F)
+        runs.append(MarginRun(k, scheme, rate < 1.0, rate, predicted, False, "", err))
+    return runs
 
 
-def _recorder(hexapod, scheme: str, scenario, duration: float, progress, runs: list):
-    """A function k -> MarginRun that simulates, appends to ``runs`` and reports progress."""
+def simulate_margin(hexapod: HexapodModel, k: float, scheme: str, scenario: str | Scenario = "paper-setpoint",
+                    duration: float = 0.6, workers: int | None = None, executor=None) -> MarginRun:
+    """:func:`simulate_margins` at one mass scale ``k`` (its two runs at once)."""
+    return simulate_margins(hexapod, [k], scheme, scenario, duration, workers, executor)[0]
 
-    def run(k):
-        r = simulate_margin(hexapod, k, scheme, scenario, duration)
-        runs.append(r)
-        if progress is not None:
-            progress(r)
-        return r
+
+def _recorder(hexapod, scheme: str, scenario, duration: float, progress, runs: list, workers, executor):
+    """A function ks -> [MarginRun] that simulates, appends to ``runs`` and reports progress."""
+
+    def run(*ks):
+        new = simulate_margins(hexapod, ks, scheme, scenario, duration, workers, executor)
+        for r in new:
+            runs.append(r)
+            if progress is not None:
+                progress(r)
+        return new
 
     return run
 
 
 def bisect_boundary(hexapod: HexapodModel, scheme: str, k_stable: float, k_unstable: float,
                     rel_tol: float = 0.01, scenario: str | Scenario = "paper-setpoint",
-                    duration: float = 0.6, progress=None, known: tuple[bool, bool] | None = None
-                    ) -> tuple[float, float, list[MarginRun]]:
+                    duration: float = 0.6, progress=None, known: tuple[bool, bool] | None = None,
+                    workers: int | None = None, executor=None) -> tuple[float, float, list[MarginRun]]:
     """Bisect (geometrically) between a converging and a diverging mass scale until they are
     within ``rel_tol`` of each other; returns (k_stable, k_unstable, runs). ``known`` skips
     re-running the end points when their outcome is known already.
@@ -204,22 +233,21 @@ def bisect_boundary(hexapod: HexapodModel, scheme: str, k_stable: float, k_unsta
         ParameterError: the end points do not bracket the boundary.
     """
     runs = []
-    simulate = _recorder(hexapod, scheme, scenario, duration, progress, runs)
-
-    def run(k):
-        return simulate(k).converged
-
-    if known is None and not run(k_stable):
-        raise ParameterError("k_stable", f"k = {k_stable:.4g} does not converge ({scheme} scheme)")
-    if known is None and run(k_unstable):
-        raise ParameterError("k_unstable", f"k = {k_unstable:.4g} converges ({scheme} scheme)")
+    simulate = _recorder(hexapod, scheme, scenario, duration, progress, runs, workers, executor)
+    if known is None:
+        lo, hi = simulate(k_stable, k_unstable)
+        if not lo.converged:
+            raise ParameterError("k_stable", f"k = {k_stable:.4g} does not converge ({scheme} scheme)")
+        if hi.converged:
+            raise ParameterError("k_unstable", f"k = {k_unstable:.4g} converges ({scheme} scheme)")
     while abs(k_unstable / k_stable - 1) > rel_tol:
         mid = math.sqrt(k_stable * k_unstable)
-        if run(mid):
+        if simulate(mid)[0].converged:
             k_stable = mid
         else:
             k_unstable = mid
     return k_stable, k_unstable, runs
+
 
 class BoundaryCheck(NamedTuple):
     """Prediction vs simulation of one mass-scale boundary.
@@ -252,7 +280,8 @@ class BoundaryCheck(NamedTuple):
 
 def check_boundary(hexapod: HexapodModel, scheme: str, side: str, margin: float = 0.05,
                    bisect_tol: float | None = None, scenario: str | Scenario = "paper-setpoint",
-                   duration: float = 0.6, progress=None) -> BoundaryCheck:
+                   duration: float = 0.6, progress=None, workers: int | None = None,
+                   executor=None) -> BoundaryCheck:
     """Simulate just inside and just outside the predicted ``side`` boundary (relative
     ``margin``) and, with ``bisect_tol``, bisect the simulated boundary between them.
 
@@ -271,13 +300,13 @@ def check_boundary(hexapod: HexapodModel, scheme: str, side: str, margin: float 
         raise ParameterError("side", f"no finite predicted {side} boundary for the {scheme} scheme")
     sign = 1.0 if side == "lower" else -1.0
     runs = []
-    run = _recorder(hexapod, scheme, scenario, duration, progress, runs)
-    inside, outside = run(k_pred * (1 + sign * margin)), run(k_pred * (1 - sign * margin))
+    run = _recorder(hexapod, scheme, scenario, duration, progress, runs, workers, executor)
+    inside, outside = run(k_pred * (1 + sign * margin), k_pred * (1 - sign * margin))
     confirmed = inside.converged and not outside.converged
     simulated = None
     if confirmed and bisect_tol:
         ks, ku, more = bisect_boundary(hexapod, scheme, inside.k, outside.k, bisect_tol, scenario, duration,
-                                       progress, known=(True, False))
+                                       progress, known=(True, False), workers=workers, executor=executor)
         runs += more
         simulated = (ks, ku)
     return BoundaryCheck(scheme, side, pred.inner[i], k_pred, inside, outside, confirmed, simulated, runs)

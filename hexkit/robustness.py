@@ -1,48 +1,21 @@
 r"""INDI robustness margin: when does the discrete incremental loop converge with a nominal G_n?
 
-Derivation (Eqs. 19-23 of the paper, made discrete). At control sample k the plant obeys
-Eq. (19) with the true effectiveness G = H^T M^-1 H: L_ddot = L_ddot_0 + G (F - F_0). The
-controller applies Eq. (20) with its nominal G_n,
+Per eigenvalue lambda of P = G G_n^-1 (G the true effectiveness, G_n the controller's):
 
-    F_k = F_0 + G_n^-1 (nu_k - L_ddot_0).
+- the inner force recursion (Eqs. 19-23 made discrete) multiplies the acceleration error by
+  1 - lambda each sample in the "true" scheme (ideal acceleration sensor, F_0 = F_{k-1}: stable
+  for lambda in (0, 2)), and follows z^2 = (1 - lambda)(z + 1) / 2 in the "sync" scheme (the
+  SRS's second-difference acceleration and synchronised F_0: stable for lambda in (0, 3))
+  (:func:`inner_radius`);
+- with the outer PD loop of Eq. 17 closed around it, frozen at a pose, the loop is a 3-state
+  ("true") or 4-state ("sync") linear system whose spectral radius is the ``loop_*`` margin
+  (:func:`loop_radius`, :func:`stable_lambda_interval`); this is the one sampled-loop model of
+  hexkit (:func:`hexkit.studies.sampled_loop_radius` is its dimensionless form;
+  :mod:`hexkit.sync_margin` extends it with actuators and filters);
+- with G_n^-1 = k X + Y (k the platform mass scale) the stable k at a pose follow in closed form
+  from a symmetric-definite generalised eigenproblem (:func:`margin_map`'s ``k_bounds``).
 
-Let F*_k be the force that would give exactly L_ddot = nu_k and u_k = G (F_k - F*_k) the
-acceleration error it leaves. The paper's Eq. (21) is the continuous-time statement
-L_ddot = nu + Delta G G_n^-1 (nu - L_ddot_0); its Eq. (22) assumes L_ddot ~ L_ddot_0 within a
-sample. Discretely, L_ddot_0 is the acceleration produced by an *earlier* force, so Eq. (21)
-becomes a recursion on u, with P = G G_n^-1 = I + Delta G G_n^-1 (the matrix A of Eq. 23):
-
-- "true" scheme (ideal acceleration sensor, ``SensorParams(acceleration="true")``, F_0 = F_{k-1},
-  L_ddot_0 the acceleration under F_{k-1}): u_k = (I - P) u_{k-1}. Per eigenvalue lambda of P,
-  the force error is multiplied by mu = 1 - lambda every sample: the loop converges iff
-  rho(I - G G_n^-1) < 1, i.e. every lambda in (0, 2).
-- "sync" scheme (the SRS: second-difference acceleration of the sampled lengths, which for a
-  force held over each sample equals the mean acceleration under F_{k-1} and F_{k-2}, and the
-  synchronised F_0 = (F_{k-1} + F_{k-2}) / 2): u_k = (I - P)(u_{k-1} + u_{k-2}) / 2, so per
-  eigenvalue z^2 = mu (z + 1) / 2, whose roots lie inside the unit circle iff mu in (-2, 1),
-  i.e. lambda in (0, 3). Its margin is the spectral radius of the companion matrix
-  [[mu/2, mu/2], [1, 0]].
-
-I - G G_n^-1 and I - G_n^-1 G are similar (same spectrum). With G and G_n symmetric positive
-definite, P = G G_n^-1 has real positive eigenvalues (it is similar to G^1/2 G_n^-1 G^1/2), so
-instability can only come from an eigenvalue above 2 (3): a model too heavy, G_n too small.
-
-The outer loop (Eq. 17, nu = L_ddot_d - Kp e - Kd e_dot) closes around the inner one. Frozen at
-a pose (G, G_n, H constant, the velocity terms' variation neglected) and with every matrix in
-the recursion a polynomial in P, the closed loop splits per eigenvalue lambda into a scalar
-system: e_{k+1} = e_k + dt e_dot_k + dt^2/2 u_k, e_dot_{k+1} = e_dot_k + dt u_k and the u
-recursion above with the extra term -lambda (Kp e_k + Kd e_dot_est_k) (the "sync" scheme
-estimates e_dot_k - dt/4 (u_{k-1} - u_{k-2}) from the lengths). Its spectral radius is the
-``loop_*`` margin; it moves the upper limits on lambda down a little (Kd dt is about 0.09 at
-8 Hz, 1 kHz) and adds a lower one: a very light model makes the inner loop too slow for the
-outer (lambda below about Kp dt / Kd, a few per cent).
-
-Mass scale. With G_n^-1 = k X + Y (k the nominal / true platform mass and inertia,
-X = H_n^-1 M_p H_n^-T and Y = H_n^-1 M_legs H_n^-T, Y = 0 for the platform-only M_s),
-every eigenvalue of P increases with k, and an eigenvalue crosses the level c exactly where
-det(k C^T X C + C^T Y C - c I) = 0 (G = C C^T): a symmetric-definite generalised eigenproblem
-whose six roots are the six crossings. So over the interval (c_lo, c_hi) of stable lambda the
-stable k form the interval (max roots(c_lo), min roots(c_hi)), computed in closed form.
+The derivation, with the equations, is in docs/robustness.md.
 """
 
 from __future__ import annotations
@@ -75,7 +48,6 @@ __all__ = [
     "inner_radius",
     "loop_radius",
     "margin_map",
-    "mass_scale_roots",
     "stable_lambda_interval",
 ]
 
@@ -162,8 +134,8 @@ def _loop_matrices(lam: np.ndarray, scheme: str, gains: LoopGains, dt: float) ->
 
 def loop_radius(lam: np.ndarray, scheme: str, gains: LoopGains = LoopGains(), dt: float = 1e-3) -> np.ndarray:
     """Spectral radius of the frozen-pose closed loop (outer PD loop of Eq. 17, sampling ``dt``
-    [s], inner recursion of ``scheme``) per eigenvalue lambda of G G_n^-1 (see the module
-    docstring); same shape as ``lam``."""
+    [s], inner recursion of ``scheme``) per eigenvalue lambda of G G_n^-1 (docs/robustness.md);
+    same shape as ``lam``."""
     _check_scheme(scheme)
     lam = np.asarray(lam, dtype=float)
     ev = np.linalg.eigvals(_loop_matrices(lam, scheme, gains, dt))
@@ -237,13 +209,9 @@ def _sym(A):
     return 0.5 * (A + np.swapaxes(A, -1, -2))
 
 
-def mass_scale_roots(C: np.ndarray, X: np.ndarray, Y: np.ndarray | None, level: float) -> np.ndarray:
-    """The six k at which an eigenvalue of G (k X + Y) crosses ``level``, ascending, (N, 6):
-    the eigenvalues of the symmetric-definite pencil (C^T X C, level I - C^T Y C), G = C C^T."""
-    return _crossings(C, X, Y)(level)
-
-
 def _crossings(C, X, Y):
+    # The six k at which an eigenvalue of G (k X + Y) crosses a level c, ascending, (N, 6): the
+    # eigenvalues of the symmetric-definite pencil (C^T X C, c I - C^T Y C), G = C C^T.
     # eig(A^-1 B) = eig(D^-1 B D^-T) with A = C^T X C = D D^T and B = c I - C^T Y C.
     Ct = np.swapaxes(C, -1, -2)
     Dinv = np.linalg.inv(np.linalg.cholesky(_sym(Ct @ X @ C)))
@@ -290,7 +258,7 @@ class MarginMap(NamedTuple):
 
 def margin_map(hexapod: HexapodModel, workspace: Workspace, nominal: Nominal = Nominal(),
                gains: LoopGains = LoopGains(), dt: float = 1e-3, mp: MassProperties | None = None) -> MarginMap:
-    """The INDI margins of the module docstring at every reachable pose of ``workspace``, for the
+    """The INDI margins (docs/robustness.md) at every reachable pose of ``workspace``, for the
     true plant G (platform and legs, :func:`hexkit.analysis.cartesian_mass_batch`) and the
     nominal G_n with its mass scale.
 

@@ -1,7 +1,8 @@
 """Parameter studies built on scenarios: plain functions of (scenario, values) -> list of dicts.
 
-Each study runs one simulation per value, from a copy of the scenario with one thing changed,
-and returns the JSON summary of :meth:`hexkit.simulation.SimResult.summary` per run, plus the
+Each study is a plan of named scenarios on the study engine (:mod:`hexkit.sweeps`: local
+processes by default, in-process with ``workers=0``, or any executor). It runs one simulation
+per value, from a copy of the scenario with one thing changed, and returns the JSON summary of :meth:`hexkit.simulation.SimResult.summary` per run, plus the
 value and ``meets_2mm`` (the paper's max leg error bound, 2e-3 m, met over the whole run without
 divergence). A value the scenario cannot take (e.g. a filter cut-off above the Nyquist frequency
 of a low control rate) gives an entry with ``"error"`` instead of failing the whole study.
@@ -9,13 +10,15 @@ of a low control rate) gives an entry with ``"error"`` instead of failing the wh
 :func:`rate_study` is the time-scale-separation question of the paper ("at a practical sampling
 rate the time scale separation principle holds"): measured, not assumed.
 :func:`predicted_rate_limit` is the second route to the same number: the rate at which the
-INDI-linearised, sampled outer loop loses stability (:func:`sampled_loop_radius`).
+INDI-linearised, sampled outer loop loses stability (:func:`sampled_loop_radius`, the
+synchronised loop of :func:`hexkit.robustness.loop_radius` in dimensionless form).
 """
 
 from __future__ import annotations
 
 import math
 
+from .controllers.base import LoopGains
 from .errors import HexkitError, ParameterError
 from .model import HexapodModel
 from .scenarios import Scenario
@@ -27,15 +30,17 @@ from .paper import PAPER_BOUND_M  # noqa: E402  (one definition, re-exported her
 
 
 def scenario_study(scenario: Scenario, field: str, values, duration: float | None = None,
-                   hexapod: HexapodModel | None = None) -> list[dict]:
-    """Run ``scenario`` with ``field`` set to each of ``values``.
+                   hexapod: HexapodModel | None = None, workers: int | None = None, executor=None) -> list[dict]:
+    """Run ``scenario`` with ``field`` set to each of ``values``, as one plan of the study engine
+    (:func:`hexkit.sweeps.map_scenarios`).
 
     Args:
         scenario: The base preset.
         field: A :class:`hexkit.scenarios.Scenario` field name (e.g. "rate_hz", "actuator").
         values: The values to try.
         duration: Run length [s] (default: the scenario's).
-        hexapod: The loaded model (default: :func:`hexkit.load`).
+        hexapod: The model (default: the shipped SRS URDF).
+        workers, executor: Where the runs go (:func:`hexkit.sweeps.run_plan`).
 
     Returns:
         One dict per value: ``{field: value (repr for non-numbers), **summary, "meets_2mm": bool}``,
@@ -43,29 +48,43 @@ def scenario_study(scenario: Scenario, field: str, values, duration: float | Non
     """
     if field not in Scenario.__dataclass_fields__:
         raise ParameterError("field", f"not a Scenario field: {field!r}")
-    hexapod = hexapod or _load()
-    out = []
+    keys = [v if isinstance(v, (int, float, str, bool)) or v is None else repr(v) for v in values]
+    cases = []
     for v in values:
-        key = v if isinstance(v, (int, float, str, bool)) or v is None else repr(v)
         try:
-            s = scenario.replace(**{field: v})
-            result = s.simulation(hexapod).run(duration or s.duration)
+            cases.append(scenario.replace(**{field: v}))
         except HexkitError as exc:
-            out.append({field: key, "error": str(exc)})
+            cases.append(exc)
+    return _study(field, keys, cases, duration, hexapod, workers, executor)
+
+
+def _study(field: str, keys: list, cases: list, duration, hexapod, workers, executor) -> list[dict]:
+    """Rows of a study: each case a scenario (run) or the error that stopped building it."""
+    from .sweeps import map_scenarios
+
+    runnable = [c for c in cases if not isinstance(c, Exception)]
+    outs = iter(map_scenarios(runnable, duration, executor=executor, workers=workers, hexapod=hexapod)
+                if runnable else [])
+    rows = []
+    for key, case in zip(keys, cases):
+        out = case if isinstance(case, Exception) else next(outs)
+        if isinstance(out, Exception):
+            rows.append({field: key, "error": str(out)})
             continue
-        summary = result.summary()
-        ok = (not result.diverged) and math.isfinite(summary["max_abs_leg_error_m"]) \
-            and summary["max_abs_leg_error_m"] <= PAPER_BOUND_M
-        out.append({field: key, **summary, "meets_2mm": bool(ok)})
-    return out
+        ok = (not out["diverged"]) and math.isfinite(out["max_abs_leg_error_m"]) \
+            and out["max_abs_leg_error_m"] <= PAPER_BOUND_M
+        rows.append({field: key, **out, "meets_2mm": bool(ok)})
+    return rows
 
 
 def rate_study(scenario: Scenario, rates, duration: float | None = 2.0, hexapod: HexapodModel | None = None,
-               plant_substeps: int | None = None, filter_cap: float | None = None) -> list[dict]:
+               plant_substeps: int | None = None, filter_cap: float | None = None, workers: int | None = None,
+               executor=None) -> list[dict]:
     """The scenario at each control rate in ``rates`` [Hz].
 
     Args:
-        scenario, duration, hexapod: as :func:`scenario_study` (duration defaults to 2 s here).
+        scenario, duration, hexapod, workers, executor: as :func:`scenario_study` (duration
+            defaults to 2 s here).
         plant_substeps: If given, overrides the scenario's RK4 plant steps per control period
             (to keep the plant integration fine while the controller is slow).
         filter_cap: If given, the acceleration filter cut-off is capped at ``filter_cap`` x rate
@@ -77,37 +96,27 @@ def rate_study(scenario: Scenario, rates, duration: float | None = 2.0, hexapod:
     """
     import dataclasses
 
-    hexapod = hexapod or _load()
     if plant_substeps is not None:
         scenario = scenario.replace(plant_substeps=plant_substeps)
-    out = []
+    cases, cutoffs = [], []
     for r in rates:
-        s = scenario
-        fc = s.sensor.accel_filter_hz
+        s, fc = scenario, scenario.sensor.accel_filter_hz
         if filter_cap is not None and fc is not None and fc > filter_cap * float(r):
             fc = filter_cap * float(r)
             s = s.replace(sensor=dataclasses.replace(s.sensor, accel_filter_hz=fc))
-        entry = scenario_study(s, "rate_hz", [float(r)], duration, hexapod)[0]
-        entry["accel_filter_hz"] = fc
-        out.append(entry)
-    return out
-
-
-def _load():
-    from .model import load
-
-    return load()
+        try:
+            cases.append(s.replace(rate_hz=float(r)))
+        except HexkitError as exc:
+            cases.append(exc)
+        cutoffs.append(fc)
+    rows = _study("rate_hz", [float(r) for r in rates], cases, duration, hexapod, workers, executor)
+    return [{**row, "accel_filter_hz": fc} for row, fc in zip(rows, cutoffs)]
 
 
 def sampled_loop_radius(omega_dt: float, damping: float = 0.9, ratio: float = 1.0) -> float:
-    """Spectral radius of the INDI-linearised loop of one leg-space mode, per unit of time.
-
-    The model behind the rate limit: with ideal length sensors and a plant whose acceleration
-    is L_ddot = G F (b constant, G constant), synchronised INDI makes the acceleration over
-    [t_k, t_k+1) equal a_k = (1 - lambda) (a_k-1 + a_k-2) / 2 + lambda nu_k per eigenvalue
-    lambda (``ratio``) of G G_n^-1; nu_k is the PD law of Eq. (17) on the measured L_k and the
-    rate estimate (1.5 L_k - 2 L_k-1 + 0.5 L_k-2) / dt of :mod:`hexkit.sensors`, and L, L_dot
-    integrate a_k exactly (zero-order hold). State (L_k, L_dot_k, L_k-1, L_k-2, a_k-1, a_k-2).
+    """Spectral radius of the INDI-linearised loop of one leg-space mode, per sample: the
+    synchronised ("sync") frozen-pose loop of :func:`hexkit.robustness.loop_radius`, in the
+    dimensionless form of the rate limit.
 
     Args:
         omega_dt: Outer-loop natural frequency times the control period, 2 pi f_bw / f_s [-].
@@ -119,25 +128,16 @@ def sampled_loop_radius(omega_dt: float, damping: float = 0.9, ratio: float = 1.
     """
     import numpy as np
 
-    w, lam = float(omega_dt), float(ratio)
-    kp, kd = w * w, 2.0 * damping * w  # in units of dt = 1
-    nu = np.array([-kp - 1.5 * kd, 0.0, 2.0 * kd, -0.5 * kd, 0.0, 0.0])
-    meas = np.array([0.0, 0.0, 0.0, 0.0, 0.5, 0.5])  # second difference = G F_0 (synchronised)
-    a = meas + lam * (nu - meas)
-    A = np.zeros((6, 6))
-    A[0] = np.array([1.0, 1.0, 0, 0, 0, 0]) + 0.5 * a
-    A[1] = np.array([0.0, 1.0, 0, 0, 0, 0]) + a
-    A[2, 0] = A[3, 2] = 1.0
-    A[4] = a
-    A[5, 4] = 1.0
-    return float(max(abs(np.linalg.eigvals(A))))
+    from .robustness import loop_radius
+
+    # The radius depends on Kp dt^2 and Kd dt only: take dt = 1 s, f_bw = omega_dt / (2 pi).
+    gains = LoopGains(bandwidth_hz=float(omega_dt) / (2.0 * math.pi), damping=float(damping))
+    return float(loop_radius(np.array([float(ratio)]), "sync", gains, 1.0)[0])
 
 
 def predicted_rate_limit(bandwidth_hz: float, damping: float = 0.9, ratios=(1.0,)) -> float:
     """Lowest control rate [Hz] at which :func:`sampled_loop_radius` stays below 1 for every
     ratio in ``ratios`` (the eigenvalues of G G_n^-1), by bisection on omega dt."""
-    import numpy as np
-
     def stable(wdt: float) -> bool:
         return all(sampled_loop_radius(wdt, damping, lam) < 1.0 for lam in ratios)
 
@@ -151,7 +151,7 @@ def predicted_rate_limit(bandwidth_hz: float, damping: float = 0.9, ratios=(1.0,
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if stable(mid) else (lo, mid)
-    return float(2.0 * np.pi * bandwidth_hz / lo)
+    return float(2.0 * math.pi * bandwidth_hz / lo)
 
 
 # The realistic-unsync story, one difference at a time: (label, changes to realistic-sync).
@@ -201,11 +201,17 @@ def actuator_mismatch_study(plant_hz, model_hz: float = 30.0, duration: float = 
                                    executor)
 
 
+def _load():
+    from .model import load
+
+    return load()
+
+
 def _predicted_vs_simulated(scenarios, keys, key_name, duration, hexapod, workers, executor) -> list[dict]:
     from .sweeps import map_scenarios
     from .sync_margin import scenario_radius
 
-    outs = map_scenarios(scenarios, duration, executor=executor, workers=workers)
+    outs = map_scenarios(scenarios, duration, executor=executor, workers=workers, hexapod=hexapod)
     rows = []
     for key, s, out in zip(keys, scenarios, outs):
         rho = scenario_radius(s, hexapod)

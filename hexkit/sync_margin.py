@@ -2,7 +2,9 @@
 actuator dynamics, the acceleration filter and the F_0 synchronisation.
 
 :mod:`hexkit.robustness` covers the ideal loop (true or second-difference acceleration, ideal
-actuators). This module adds what the realistic scenarios have: a first-order actuator in the
+actuators; :func:`hexkit.robustness.loop_radius` is hexkit's sampled-loop model, vectorised over
+poses). This module is its extension to the realistic loop: without actuators, filter and delay
+it is the same "sync" loop (a separate derivation; the tests check the two agree to 1e-12). It adds what the realistic scenarios have: a first-order actuator in the
 plant (bandwidth ``plant_hz``), the controller's own first-order model of it (``model_hz``, or
 none), a 2nd-order Butterworth on L_ddot (and, ``f0_filter``, on F_0), a transport delay of
 ``delay`` samples, and the F_0 timing ("aligned" with the second difference's window, or the

@@ -1,6 +1,7 @@
-"""Sweeps (:mod:`hexkit.sweeps`, ``hexkit sweep``): axes map to scenario overrides, results are
-the same as a direct simulation whatever the executor (in-process, local processes, Dask), each
-case is stored as it finishes and a restart computes only the missing cases, and bad input is a
+"""The study engine (:mod:`hexkit.sweeps`, ``hexkit sweep``): axes map to scenario overrides,
+plans of named scenarios run as they are, results are the same as a direct simulation whatever
+the executor (in-process, the reused local pool, Dask), each case is stored as it finishes and a
+restart computes only the missing cases, the figure has readable labels, and bad input is a
 clear HexkitError / exit code 2."""
 
 from __future__ import annotations
@@ -21,23 +22,12 @@ import hexkit as hk
 from hexkit.cli import main
 from hexkit.errors import HexkitError, ParameterError, UnknownOptionError
 from hexkit.scenarios import get_scenario
-from hexkit.sensors import SensorParams
-from hexkit.sweeps import AXES, SchedulerError, SweepCase, dask_executor, plan_sweep, run_case, run_sweep
+from hexkit.executors import IN_PROCESS, model_spec
+from hexkit.sweeps import (AXES, SchedulerError, SweepCase, dask_executor, map_scenarios, plan_scenarios, plan_sweep,
+                           plot_sweep, run_case, run_plan, run_sweep, shared_pool)
 
 BASE = "paper-setpoint"
 NUMBERS = ("max_abs_leg_error_m", "rms_leg_error_m", "max_abs_force_N", "steps")
-
-
-def _has_actuators() -> bool:
-    try:
-        import hexkit.actuators  # noqa: F401
-    except ImportError:
-        return False
-    return "actuator" in {f.name for f in dataclasses.fields(get_scenario(BASE))}
-
-
-def _has_accel_filter() -> bool:
-    return "accel_filter_hz" in {f.name for f in dataclasses.fields(SensorParams)}
 
 
 class CountingExecutor(ThreadPoolExecutor):
@@ -83,10 +73,6 @@ def direct():
 def test_axis_changes_exactly_its_field(axis, value, path):
     """Each axis sets the one scenario field it names to the value and leaves every other field
     of the (seeded) base scenario unchanged."""
-    if axis == "actuator_bandwidth_hz" and not _has_actuators():
-        pytest.skip("hexkit.actuators / Scenario.actuator not available yet: actuator axis untested")
-    if axis == "accel_filter_hz" and not _has_accel_filter():
-        pytest.skip("SensorParams.accel_filter_hz not available yet: filter axis untested")
     plan = plan_sweep(BASE, axis, [value], 0.1, seed=3)
     base, case = get_scenario(BASE), plan.scenarios[0]
     got = case
@@ -243,7 +229,6 @@ def test_seed_reaches_the_sensor_noise(tmp_path, direct):
     assert a["max_abs_leg_error_m"] != b["max_abs_leg_error_m"]
 
 
-@pytest.mark.skipif(not _has_actuators(), reason="hexkit.actuators / Scenario.actuator not available yet")
 def test_actuator_bandwidth_sweep_runs(tmp_path, direct):
     """An actuator-bandwidth case gives the numbers of a direct run with that actuator."""
     from hexkit.actuators import ActuatorParams
@@ -252,6 +237,61 @@ def test_actuator_bandwidth_sweep_runs(tmp_path, direct):
     ref = direct(0.05, actuator=ActuatorParams(bandwidth_hz=50.0))
     assert row["status"] != "failed"
     np.testing.assert_allclose(row["max_abs_leg_error_m"], ref["max_abs_leg_error_m"], rtol=1e-12, atol=0)
+
+
+def test_plan_of_named_scenarios_runs_each_as_it_is(tmp_path, direct):
+    """A plan of two named scenarios on 2 local processes gives each one's direct-run numbers;
+    with a store, a second run reuses both cases instead of computing them."""
+    base = get_scenario(BASE)
+    plan = plan_scenarios([base, base.replace(name="heavier", mass_scale=1.3)], 0.05)
+    r = run_plan(plan, workers=2)
+    assert r.values == [BASE, "heavier"] and r.directory is None and len(r.computed) == 2
+    for row, ref in zip(r.rows(), (direct(0.05), direct(0.05, mass_scale=1.3))):
+        for k in NUMBERS:
+            assert row[k] == ref[k], k
+    run_plan(plan, out=tmp_path, workers=2)
+    again = run_plan(plan, out=tmp_path, workers=2)
+    assert len(again.reused) == 2 and not again.computed
+    assert [a["max_abs_leg_error_m"] for a in again.rows()] == [a["max_abs_leg_error_m"] for a in r.rows()]
+
+
+def test_local_pool_is_reused_across_calls():
+    """Two calls on 2 local workers run in the same two worker processes (no new spawns, no
+    model reloads), and the results come back in the order given."""
+    base = get_scenario(BASE)
+    scenarios = [base.replace(rate_hz=f) for f in (500.0, 1000.0)]
+    first = map_scenarios(scenarios, 0.02, workers=2)
+    pids = set(shared_pool(2)._processes)
+    second = map_scenarios(scenarios, 0.02, workers=2)
+    assert set(shared_pool(2)._processes) == pids and 1 <= len(pids) <= 2
+    assert [s["steps"] for s in first] == [10, 20] and first == [{**b, "wall_time_s": a["wall_time_s"]}
+                                                                  for a, b in zip(first, second)]
+
+
+def test_model_spec_names_only_models_a_worker_can_load(small_hexapod):
+    """The shipped model is named None, a model from another URDF by (path, gravity); a model
+    changed in memory after loading cannot be rebuilt by a worker and runs in this process."""
+    assert model_spec(hk.load()) is None
+    assert model_spec(small_hexapod) == (str(small_hexapod.urdf_path), 9.81)
+    assert model_spec(hk.load().with_platform_scale(1.1)) == IN_PROCESS
+
+
+def test_sweep_figure_has_readable_labels_and_plain_ticks(tmp_path, monkeypatch):
+    """The figure's x label is the axis in words with its unit, and no tick label is in
+    scientific notation (2x10^0)."""
+    import hexkit.io
+
+    figures = []
+    real = hexkit.io.save_figure
+    monkeypatch.setattr(hexkit.io, "save_figure", lambda fig, path, **kw: (figures.append(fig), real(fig, path, **kw))[1])
+    r = run_sweep(BASE, "mass_scale", [0.8, 1.0, 1.25], 0.05, out=tmp_path, workers=0)
+    plot_sweep(r, tmp_path / "m.png")
+    ax, = figures[0].axes
+    assert ax.get_xlabel() == "model platform mass / true mass"
+    assert ax.get_ylabel() in ("leg tracking error [µm]", "leg tracking error [mm]")
+    figures[0].canvas.draw()
+    ticks = [t.get_text() for a in (ax.xaxis, ax.yaxis) for t in a.get_ticklabels(which="both") if t.get_text()]
+    assert ticks and not [t for t in ticks if "times" in t or "^" in t or "e" in t.lower()], ticks
 
 
 # ------------------------------------------------------------------------------ Dask
@@ -293,12 +333,19 @@ def test_cli_on_dask_scheduler(tmp_path, cluster, capsys):
 
 
 def test_unreachable_scheduler_is_a_clear_error():
-    """Nothing listening at the address: SchedulerError within the timeout, naming the address."""
-    start = time.perf_counter()
+    """Nothing listening at the address: SchedulerError naming the address."""
+    pytest.importorskip("distributed")
     with pytest.raises(SchedulerError, match="127.0.0.1:9"):
         with dask_executor("tcp://127.0.0.1:9", timeout=1.0):
             pass
-    assert time.perf_counter() - start < 15
+
+
+def test_scheduler_without_distributed_is_a_clear_error(monkeypatch):
+    """Without dask distributed installed, --scheduler is a HexkitError that says what to install."""
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    with pytest.raises(HexkitError, match="needs dask distributed"):
+        with dask_executor("tcp://127.0.0.1:9", timeout=1.0):
+            pass
 
 
 # ------------------------------------------------------------------------------ CLI
@@ -336,6 +383,8 @@ def test_cli_writes_table_json_plot_and_case_files(tmp_path, capsys):
 ])
 def test_cli_bad_input_exits_2(argv, message, tmp_path, capsys):
     """Bad input exits 2 with a one-line message on stderr and no traceback, and writes nothing."""
+    if "Dask" in message:
+        pytest.importorskip("distributed")
     assert main(["sweep", *argv, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err

@@ -1,4 +1,4 @@
-"""``hexkit budget --scenario NAME [--duration S] [--json F] [--plot F.png] [--workers N] [--scheduler ADDR]``:
+"""``hexkit budget --scenario NAME [--duration S] [--json F] [--plot F.png] [--workers N | --scheduler ADDR]``:
 the error budget of an SRS-like scenario (:func:`hexkit.budget.error_budget`).
 
 Each factor in which the SRS-like and the ideal loop differ is removed from the SRS-like loop and
@@ -8,8 +8,9 @@ added alone to the ideal loop; the table and the tornado chart give each one's e
 
 from __future__ import annotations
 
-import contextlib
 import sys
+
+from ._executors import add_executor_options, check_executor_options, open_executor
 
 
 def add_parser(sub) -> None:
@@ -19,30 +20,22 @@ def add_parser(sub) -> None:
     p.add_argument("--duration", type=float, help="run length of every case [s] (default: the scenario's, 10)")
     p.add_argument("--json", metavar="FILE", help="write the budget as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="write the tornado chart")
-    p.add_argument("--workers", type=int, help="local worker processes (default: one per CPU; 0: in this process)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run the cases on this Dask scheduler (tcp://host:port)")
+    add_executor_options(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     from ..budget import budget_scenarios, error_budget
-    from ..errors import ParameterError
-    from ..sweeps import dask_executor
     from ..validate import limited
     from ._io import check_outputs, write_json
 
     if args.duration is not None:
         limited(args.duration, "--duration", "duration")
-    if args.workers is not None and args.workers < 0:
-        raise ParameterError("--workers", f"must be >= 0, got {args.workers}")
-    if args.scheduler is not None and not args.scheduler.strip():
-        raise ParameterError("--scheduler", "is empty; give a Dask scheduler address such as tcp://127.0.0.1:8786")
-    if args.scheduler and args.workers is not None:
-        raise ParameterError("--workers", "applies to local processes; with --scheduler the cluster has its workers")
+    check_executor_options(args)
     check_outputs(("--json", args.json, "file"), ("--plot", args.plot, "figure"))
     budget_scenarios(args.scenario)  # unknown or unpaired names fail before anything runs
-    with (dask_executor(args.scheduler) if args.scheduler else contextlib.nullcontext()) as executor:
+    with open_executor(args) as executor:
         budget = error_budget(args.scenario, args.duration, executor=executor, workers=args.workers,
                               progress=not args.no_progress)
     print(budget.table())
