@@ -598,7 +598,7 @@ def test_lost_scheduler_stops_the_sweep_and_keeps_the_store(tmp_path):
 def test_dask_health_sees_a_closed_client_and_no_workers(monkeypatch):
     """_DaskExecutor.health: a closed client or a scheduler that cannot answer is 'lost'; no
     workers is tolerated for worker_timeout seconds, then 'lost' too."""
-    from hexkit.sweeps import SchedulerLostError, _DaskExecutor
+    from hexkit.executors import SchedulerLostError, _DaskExecutor
 
     class Client:
         status, workers, answers = "running", {}, True

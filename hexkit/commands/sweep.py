@@ -45,8 +45,11 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from ..errors import HexkitError
     from ..sweeps import SchedulerLostError, format_table, plan_sweep, plot_sweep, run_plan
+    from ..validate import limited
     from ._io import check_outputs, write_json
 
+    if args.duration is not None:
+        limited(args.duration, "--duration", "duration")
     check_executor_options(args)
     check_outputs(("--out", args.out, "dir"), ("--plot", args.plot, "figure"), ("--json", args.json, "file"))
     plan = plan_sweep(args.scenario, args.axis, args.values, args.duration, args.seed)  # before any cluster
