@@ -5,7 +5,9 @@ The simulation holds the GIL, so cases scale with processes, not threads. The lo
 created on first use and reused by every later sweep or study of the process (a spawned worker
 pays its imports and the URDF load once, a few seconds, and then only the runs); it grows on
 demand up to its size, so a two-case study starts two workers, not one per CPU. Workers exit
-with the process that started them (:func:`hexkit.sweep_store.die_with_parent`).
+with the process that started them (:func:`hexkit.sweep_store.die_with_parent`). By default a
+single case, or a plan smaller than :data:`SMALL_PLAN_STEPS` while no pool is warm, runs in this
+process: starting workers would cost more than it saves.
 
 A case names its model by :func:`model_spec`: None for the shipped URDF, or (URDF path,
 gravity); each worker loads a model once and keeps it. A model changed in memory after loading
@@ -236,6 +238,21 @@ def dask_executor(address: str, timeout: float = 10.0, worker_timeout: float = 6
 # ----------------------------------------------------------------------------------- running
 
 
+# A plan this small runs in this process by default when no pool is warm yet: starting a worker
+# (imports, URDF, compiled-kernel cache) takes 1-3 s, about 50 000 plant steps of the compiled loop.
+SMALL_PLAN_STEPS = 50_000
+
+
+def _small(jobs: dict) -> bool:
+    """One case, or a plan of fewer than :data:`SMALL_PLAN_STEPS` RK4 plant steps with no warm pool."""
+    if len(jobs) <= 1:
+        return True
+    if _POOL.get("pool") is not None and not getattr(_POOL["pool"], "_broken", False):
+        return False
+    steps = sum(j.duration * j.scenario.rate_hz * j.scenario.plant_substeps for j in jobs.values())
+    return steps < SMALL_PLAN_STEPS
+
+
 def outcomes(jobs: dict, executor: Executor | None = None, workers: int | None = None, full: bool = False,
              hexapod=None) -> Iterator[tuple[object, object, Exception | None]]:
     """Run ``jobs`` (key -> :class:`Job`) and yield (key, summary or SimResult, None) or
@@ -244,13 +261,14 @@ def outcomes(jobs: dict, executor: Executor | None = None, workers: int | None =
 
     Args:
         executor: Any concurrent.futures executor (left open); a Dask one is health-checked.
-        workers: Without ``executor``: 0 runs here; None or N uses :func:`shared_pool` (None:
-            CPUs); a single case, or a model that only this process has, runs here.
+        workers: Without ``executor``: 0 runs here; N uses :func:`shared_pool` of N processes;
+            None uses the pool of one process per CPU, except for a plan that is too small to
+            pay for starting it (:func:`_small`). A model only this process has runs here.
         full: Yield whole :class:`hexkit.simulation.SimResult` objects instead of summaries.
         hexapod: The model object to use for cases run in this process.
     """
     fn = run_case_result if full else run_case
-    here = executor is None and (workers == 0 or (workers is None and len(jobs) == 1)
+    here = executor is None and (workers == 0 or (workers is None and _small(jobs))
                                  or any(j.model == IN_PROCESS for j in jobs.values()))
     if here:
         for key, job in jobs.items():

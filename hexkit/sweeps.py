@@ -16,11 +16,16 @@
 :func:`run_plan` runs a plan and returns summaries (stored when ``out`` is given);
 :func:`map_scenarios` runs named scenarios and returns summaries or whole results in order.
 
-Default executor. Cases are whole closed-loop runs that share nothing, so they scale with
-processes: on the 2-core development machine 8 cases of 1 s ran 1.8x faster on 2 processes than
-in one (docs/robustness.md has the numbers). The pool is kept for the process's later calls, so
-its start-up (imports and the URDF load, about 3 s a worker) is paid once; a single case runs in
-this process, where there is nothing to share out.
+Default executor: local processes, one per CPU, in a pool reused by the process's later calls
+(:func:`hexkit.executors.shared_pool`). Cases are whole closed-loop runs that share nothing, so
+they scale with processes; stepping them in lockstep in one process (batched) could not use the
+second core. Measured on the 2-core development machine while other jobs loaded it (load
+average 5-7), 8 paper-setpoint cases of 10 s on the compiled loop: 3.3-3.6 s in this process,
+1.7-2.9 s on 2 warm workers (1.0-2.1x one warm worker), 2.9-5.0 s on 2 workers started for the
+call. Starting a worker (imports, URDF, compiled-kernel cache) costs 1-3 s, so the pool is kept,
+each worker loads a model once, and a plan too small to pay for it runs in this process
+(:data:`hexkit.executors.SMALL_PLAN_STEPS`). The per-case cost of a warm worker over a run in
+this process was below the noise (under 20 ms).
 """
 
 from __future__ import annotations

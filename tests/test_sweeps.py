@@ -268,6 +268,20 @@ def test_local_pool_is_reused_across_calls():
                                                                   for a, b in zip(first, second)]
 
 
+def test_small_plan_runs_here_by_default():
+    """With the default workers and no warm pool, a plan of a few short cases runs in this
+    process (starting workers would cost more); an explicit worker count starts the pool."""
+    from hexkit import executors
+
+    executors._drop_pool()
+    base = get_scenario(BASE)
+    here = map_scenarios([base, base.replace(mass_scale=1.2)], 0.02)
+    assert "pool" not in executors._POOL
+    pooled = map_scenarios([base, base.replace(mass_scale=1.2)], 0.02, workers=2)
+    assert "pool" in executors._POOL
+    assert [s["max_abs_leg_error_m"] for s in here] == [s["max_abs_leg_error_m"] for s in pooled]
+
+
 def test_model_spec_names_only_models_a_worker_can_load(small_hexapod):
     """The shipped model is named None, a model from another URDF by (path, gravity); a model
     changed in memory after loading cannot be rebuilt by a worker and runs in this process."""
