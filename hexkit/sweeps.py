@@ -19,13 +19,15 @@
 Default executor: local processes, one per CPU, in a pool reused by the process's later calls
 (:func:`hexkit.executors.shared_pool`). Cases are whole closed-loop runs that share nothing, so
 they scale with processes; stepping them in lockstep in one process (batched) could not use the
-second core. Measured on the 2-core development machine while other jobs loaded it (load
-average 5-7), 8 paper-setpoint cases of 10 s on the compiled loop: 3.3-3.6 s in this process,
-1.7-2.9 s on 2 warm workers (1.0-2.1x one warm worker), 2.9-5.0 s on 2 workers started for the
-call. Starting a worker (imports, URDF, compiled-kernel cache) costs 1-3 s, so the pool is kept,
-each worker loads a model once, and a plan too small to pay for it runs in this process
-(:data:`hexkit.executors.SMALL_PLAN_STEPS`). The per-case cost of a warm worker over a run in
-this process was below the noise (under 20 ms).
+second core. Measured on the 2-core development machine, 8 paper-setpoint cases of 10 s on the
+compiled loop, quiet (load average 0.3): 3.07 s in this process, 2.92 s on 1 warm worker, 1.88 s
+on 2 warm workers (1.6x), 2.45 s on 2 workers started for the call; 4 cases of 2 s: 0.31 s here,
+0.16 s on 2 warm workers, 1.08 s on 2 cold ones. With other jobs loading it (load 4-7) the
+2-worker gain fell to 1.0-1.4x. Starting a worker (imports, URDF, compiled-kernel cache) costs
+1-3 s, so the pool is kept, each worker loads a model once, and a plan too small to pay for it
+runs in this process (:data:`hexkit.executors.SMALL_PLAN_STEPS`). The per-case cost of a warm
+worker over a run in this process was below the noise (under 20 ms). ``benchmarks/bench_sweep.py``
+times a sweep on each executor.
 """
 
 from __future__ import annotations
