@@ -1,25 +1,30 @@
-"""The executor options shared by the commands that run many cases (``--workers``,
-``--scheduler``, ``--connect-timeout``, ``--worker-timeout``) and the executor they open."""
+"""The options shared by the commands that run many cases (``--duration``, ``--workers``,
+``--scheduler``, ``--connect-timeout``, ``--worker-timeout``, ``--no-progress``), their checks,
+and the executor they open."""
 
 from __future__ import annotations
 
 import contextlib
 
 
-def add_executor_options(p) -> None:
+def add_executor_options(p, duration_help: str = "run length of every case [s] (default: the scenario's)") -> None:
+    p.add_argument("--duration", type=float, help=duration_help)
     p.add_argument("--workers", type=int, help="local worker processes (default: CPUs; 0: in this process)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (tcp://host:port)")
     p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
                    help="seconds to wait for the Dask scheduler (default 10)")
     p.add_argument("--worker-timeout", type=float, default=60.0, metavar="S",
                    help="with --scheduler: stop when the cluster has had no worker for S seconds (default 60)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def check_executor_options(args) -> None:
     """Bad values exit 2 before any work starts."""
     from ..errors import ParameterError
-    from ..validate import integer, name, number
+    from ..validate import integer, limited, name, number
 
+    if args.duration is not None:
+        limited(args.duration, "--duration", "duration")
     if args.workers is not None:
         integer(args.workers, "--workers", minimum=0, maximum=1024)
     if args.scheduler is not None:

@@ -17,21 +17,16 @@ def add_parser(sub) -> None:
     p = sub.add_parser("budget", help="error budget: what each SRS-like non-ideality costs")
     p.add_argument("--scenario", required=True,
                    help="an SRS-like scenario (srs-*) or its ideal twin (paper-nominal, ...); see 'hexkit scenarios'")
-    p.add_argument("--duration", type=float, help="run length of every case [s] (default: the scenario's, 10)")
     p.add_argument("--json", metavar="FILE", help="write the budget as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="write the tornado chart")
-    add_executor_options(p)
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_executor_options(p, "run length of every case [s] (default: the scenario's, 10)")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     from ..budget import budget_scenarios, error_budget
-    from ..validate import limited
     from ._io import check_outputs, write_json
 
-    if args.duration is not None:
-        limited(args.duration, "--duration", "duration")
     check_executor_options(args)
     check_outputs(("--json", args.json, "file"), ("--plot", args.plot, "figure"))
     budget_scenarios(args.scenario)  # unknown or unpaired names fail before anything runs

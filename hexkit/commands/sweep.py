@@ -32,24 +32,19 @@ def add_parser(sub) -> None:
     p.add_argument("--axis", required=True, help=f"parameter to sweep, one of: {', '.join(AXES)}")
     p.add_argument("--values", type=float, nargs="+", metavar="V",
                    help="axis values, in the axis unit (default: the axis' standard study values)")
-    p.add_argument("--duration", type=float, help="run length per case [s] (default: the scenario's)")
     p.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
     p.add_argument("--out", default="sweep_out", metavar="DIR", help="result directory (default: sweep_out)")
     add_executor_options(p)
     p.add_argument("--plot", metavar="FILE.png", help="write the error-versus-value figure")
     p.add_argument("--json", metavar="FILE", help="also write the sweep summary to FILE")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     from ..errors import HexkitError
     from ..sweeps import SchedulerLostError, format_table, plan_sweep, plot_sweep, run_plan
-    from ..validate import limited
     from ._io import check_outputs, write_json
 
-    if args.duration is not None:
-        limited(args.duration, "--duration", "duration")
     check_executor_options(args)
     check_outputs(("--out", args.out, "dir"), ("--plot", args.plot, "figure"), ("--json", args.json, "file"))
     plan = plan_sweep(args.scenario, args.axis, args.values, args.duration, args.seed)  # before any cluster
