@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .actuators import HydraulicActuator, IntervalForces, LagActuator
+from .actuators import GL_NODES, GL_WEIGHTS, HydraulicActuator, IdealActuator, IntervalForces, LagActuator
 from .controllers import IndiController, NdiController, PidController
 from .errors import ConvergenceError, DivergenceError, StrokeError
+from .state import OMEGA, POSITION, QUATERNION, SIZE, VELOCITY
 
 __all__ = ["ENGINES", "SEGMENT", "CompiledLoop", "unsupported"]
 
@@ -55,8 +56,10 @@ class CompiledLoop:
     """The arrays of one simulation for :func:`hexkit._loop.run_loop` (configuration and state)."""
 
     def __init__(self, sim):
-        from . import _loop as L
-        from .dynamics import ReducedDynamics
+        from . import _loop_parts as L
+        from .dynamics import ReducedDynamics, _announce_compilation
+
+        _announce_compilation("loop")
 
         self.sim = sim
         c, sp, act = sim.controller, sim.sensor_params, sim.actuator
@@ -91,11 +94,11 @@ class CompiledLoop:
                 if c._G_neutral is None:
                     c._G_neutral = c.nominal_effectiveness(c._neutral)
                 self.G_fixed = np.ascontiguousarray(c._G_neutral, dtype=float)
-            if c._plant is not None:
-                nominal = c._plant
-            else:
-                nominal = c.__dict__.setdefault("_layout_plant", ReducedDynamics(c.hexapod))
-                mp = c._mp
+            if c._G.plant is not None:
+                nominal = c._G.plant
+            else:  # the platform model needs the controller's geometry only (H)
+                nominal = sim.plant if c.hexapod is sim.hexapod else ReducedDynamics(c.hexapod)
+                mp = c._G.mass_properties
                 self.mp = np.concatenate([[mp.platform_mass], mp.platform_cog, np.ravel(mp.platform_inertia)])
         elif isinstance(c, NdiController):
             ci[L.CI_CONTROLLER] = 1
@@ -127,7 +130,7 @@ class CompiledLoop:
         self.f_lim = np.full(6, np.inf) if sim.force_limit is None else np.broadcast_to(sim.force_limit, (6,)).astype(float)
         self.v_lim = np.full(6, np.inf) if sim.velocity_limit is None else np.broadcast_to(sim.velocity_limit, (6,)).astype(float)
         self.bias = np.broadcast_to(np.asarray(sp.bias, dtype=float), (6,)).copy()
-        self.gl = (L.GL_X.copy(), L.GL_W.copy())
+        self.gl = (GL_NODES.copy(), GL_WEIGHTS.copy())  # the lag interval forces' quadrature
 
     # ------------------------------------------------------------------ state in / out
     def load(self) -> None:
@@ -173,6 +176,8 @@ class CompiledLoop:
         s._hist = [row.copy() for row in self.hist[:int(self.nh[0])]]
         if s.filter is not None:
             s.filter._z = self.sens_z.copy()
+        if not isinstance(c, PidController) and np.isfinite(self.G_last).all():
+            c.last_G = self.G_last.copy()
         if isinstance(c, IndiController):
             c._history = [row.copy() for row in self.c_hist]
             if c._actuator is not None:
@@ -191,6 +196,8 @@ class CompiledLoop:
             sim.actuator.force = self.act_f.copy()
         elif isinstance(sim.actuator, HydraulicActuator):
             sim.actuator.z = self.act_z.copy()
+        elif isinstance(sim.actuator, IdealActuator):
+            sim.actuator.force = sim.F.copy()
         sim.n_force_saturated, sim.n_velocity_limited = int(self.counts[0]), int(self.counts[1])
 
     # ------------------------------------------------------------------ running
@@ -206,9 +213,11 @@ class CompiledLoop:
         if sp.noise_std and sp.acceleration != "true":
             noise = sim.sensor._rng.normal(0.0, sp.noise_std, size=(n, 6))
         arrays = [np.ascontiguousarray(a, dtype=float) for a in (ref.L, ref.Ld, ref.Ldd, ref.position, ref.rotation)]
-        log_x = np.zeros((n, 13))
+        log_x = np.zeros((n, SIZE))
         info = np.zeros(3)
+        self.G_last = np.full((6, 6), np.nan)
         p, nom = sim.plant, self.nominal
+        limits = (self.stroke, self.f_lim, self.v_lim)
         i, message = 0, ""
         try:
             while i < n:
@@ -219,13 +228,15 @@ class CompiledLoop:
                 end = min(n, i + SEGMENT, i + (every - k % every) if every else n)
                 sl = slice(i, end)
                 status, done = run_loop(
-                    p._ints, p._floats, nom._ints, nom._floats, self.ci, self.cf, self.G_fixed, self.mp, self.stroke,
-                    self.f_lim, self.v_lim, self.sens_b, self.sens_a, self.ctrl_b, self.ctrl_a, *self.gl,
-                    *(a[sl] for a in arrays), noise[sl] if noise.shape[0] else noise, self.bias, k,
-                    sim.x, sim.F, sim.F_cmd, self.hist, self.nh, self.sens_z, self.c_hist, self.c_iv, self.c_force,
-                    self.c_z, self.pid, self.fk_c, self.fk_R, self.act_f, self.act_z, self.counts,
-                    log["L"][sl], log["Ldot"][sl], log["F"][sl], log_x[sl], log["closure_residual"][sl],
-                    log["F_cmd"][sl], info)
+                    p._ints, p._floats, nom._ints, nom._floats, self.ci, self.cf, limits, self.gl,
+                    tuple(a[sl] for a in arrays),
+                    (self.hist, self.nh, self.sens_z, self.sens_b, self.sens_a, self.bias,
+                     noise[sl] if noise.shape[0] else noise),
+                    (self.c_hist, self.c_iv, self.c_force, self.c_z, self.ctrl_b, self.ctrl_a, self.G_fixed, self.mp,
+                     self.pid, self.fk_c, self.fk_R, self.G_last),
+                    (self.act_f, self.act_z), sim.x, sim.F, sim.F_cmd, self.counts,
+                    (log["L"][sl], log["Ldot"][sl], log["F"][sl], log_x[sl], log["closure_residual"][sl],
+                     log["F_cmd"][sl]), info, k)
                 sim.k += done
                 i += done
                 if bar is not None:
@@ -237,8 +248,9 @@ class CompiledLoop:
             message = str(exc)
         finally:
             self.store()
-        log["platform_position"][:i], log["platform_quat_xyzw"][:i] = log_x[:i, :3], log_x[:i, 3:7]
-        log["platform_velocity"][:i], log["platform_omega"][:i] = log_x[:i, 7:10], log_x[:i, 10:13]
+        for key, part in (("platform_position", POSITION), ("platform_quat_xyzw", QUATERNION),
+                          ("platform_velocity", VELOCITY), ("platform_omega", OMEGA)):
+            log[key][:i] = log_x[:i, part]  # the kernel logged the quaternion normalised
         log["L_ref"][:i], log["Ldot_ref"][:i] = ref.L[:i], ref.Ld[:i]
         return i, message
 

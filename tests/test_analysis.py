@@ -1,6 +1,6 @@
 """Tests of hexkit.analysis (workspace sampling, batched G, conditioning maps), hexkit.robustness
 (INDI margins and mass-scale bounds), hexkit.margin_study (prediction vs simulation) and
-hexkit.serial_robots (example-robot-data arms)."""
+hexkit.arms (example-robot-data arms)."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ from hexkit.kinematics import euler_to_rotation, inverse_kinematics, leg_jacobia
 from hexkit.margin_study import predict_bounds, simulate_margin
 from hexkit.newton_euler import MassProperties
 from hexkit.robustness import NOMINALS, Nominal, inner_radius, margin_map, stable_lambda_interval
-from hexkit.serial_robots import ROBOTS, load_robot, robots_dir, serial_conditioning
+from hexkit.arms import ROBOTS, load_robot, robots_dir, serial_conditioning
 
 # Offsets [x, y, z, roll, pitch, yaw] in [m, rad]: mostly inside the stroke, some outside.
 RANGES = dict(x=(-0.4, 0.4), y=(-0.4, 0.4), z=(-0.3, 0.3), roll=(-0.2, 0.2), pitch=(-0.2, 0.2), yaw=(-0.3, 0.3))
@@ -96,6 +96,35 @@ def test_platform_only_batch_equals_core(hexapod, mp):
     Gs = effectiveness_batch(kin, cartesian_mass_batch(kin, mp)[0])
     for i, off in enumerate(offsets):
         assert _rel(Gs[i], hk.effectiveness_platform_only(hexapod, mp, pose_from_offset(hexapod, off))) < 1e-12
+
+
+def test_one_pose_routes_equal_the_batch_and_an_explicit_formula(hexapod, mp):
+    """The one-pose platform mass and G (effectiveness.platform_mass_matrix,
+    effectiveness_platform_only, which delegate to the batched code) equal the batch rows to
+    1e-15 relative, and match an independent construction: M_p = J^T diag(m, m, m, I_world) J
+    with J the CoG velocity map [I, -[R c_p]x; 0, I], and G = H^T inv(M_p) H (explicit inverse)
+    to 1e-13 relative."""
+    from hexkit.effectiveness import platform_mass_matrix
+
+    offsets = _reachable_offsets(hexapod, 20, 7)
+    kin = batch_kinematics(hexapod, offsets)
+    Mp_batch = cartesian_mass_batch(kin, mp)[0]
+    Gs_batch = effectiveness_batch(kin, Mp_batch)
+    for i, off in enumerate(offsets):
+        pose = pose_from_offset(hexapod, off)
+        Mp = platform_mass_matrix(mp, pose)
+        assert _rel(Mp, Mp_batch[i]) < 1e-15
+        G = hk.effectiveness_platform_only(hexapod, mp, pose)
+        assert _rel(G, Gs_batch[i]) < 1e-15
+        R = pose.rotation
+        c = R @ mp.platform_cog
+        J = np.eye(6)
+        J[:3, 3:] = -np.array([[0, -c[2], c[1]], [c[2], 0, -c[0]], [-c[1], c[0], 0]])  # v_cog = v - c x w
+        D = np.zeros((6, 6))
+        D[:3, :3], D[3:, 3:] = mp.platform_mass * np.eye(3), R @ mp.platform_inertia @ R.T
+        assert _rel(Mp, J.T @ D @ J) < 1e-14
+        H = leg_jacobian(inverse_kinematics(hexapod, pose))
+        assert _rel(G, H.T @ np.linalg.inv(J.T @ D @ J) @ H) < 1e-13
 
 
 def test_cond_at_neutral_matches_core_model(hexapod):
