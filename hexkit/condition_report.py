@@ -161,7 +161,8 @@ def evaluate_set(hexapod, name: str, workspace, source, nominals, mass_scale: fl
         WorkspaceError: no pose of the set is reachable.
     """
     from .analysis import Workspace, WorkspaceError, conditioning_map
-    from .robustness import Nominal, margin_map
+    from .nominal import NominalG
+    from .robustness import margin_map
 
     ok = np.flatnonzero(workspace.reachable)
     n = len(workspace.offsets)
@@ -177,7 +178,7 @@ def evaluate_set(hexapod, name: str, workspace, source, nominals, mass_scale: fl
         cm = conditioning_map(hexapod, sub)
         cond[idx], cond_p[idx], sv[idx], sv_p[idx] = cm.cond, cm.cond_platform, cm.singular_values, cm.singular_values_platform
         for g, m in margins.items():
-            m.fill(idx, margin_map(hexapod, sub, Nominal.parse(g, mass_scale), gains, dt))
+            m.fill(idx, margin_map(hexapod, sub, NominalG.parse(g, mass_scale), gains, dt))
         if progress:
             progress(idx.size)
     return PoseSetResult(name, workspace, source, cond, cond_p, sv, sv_p, margins)

@@ -29,7 +29,8 @@ import numpy as np
 from .analysis import sample_workspace
 from .errors import ParameterError, UnknownOptionError
 from .model import HexapodModel
-from .robustness import Nominal, _check_scheme, margin_map
+from .nominal import NominalG
+from .robustness import _check_scheme, margin_map
 from .scenarios import Scenario, get_scenario
 from .sensors import SensorParams
 
@@ -88,10 +89,10 @@ def _scenario(scenario: str | Scenario, k: float, scheme: str) -> Scenario:
     return sc.replace(mass_scale=float(k), sensor=sensor, synchronised=True)
 
 
-def nominal_of(sc: Scenario, k: float = 1.0) -> Nominal:
-    """The analysis' G_n for a scenario's INDI settings ("state" G_n is taken at the set-point:
-    the two coincide under tracking)."""
-    return Nominal("neutral" if sc.g_source == "neutral" else "setpoint", sc.g_model, k)
+def nominal_of(sc: Scenario, k: float = 1.0) -> NominalG:
+    """The analysis' G_n for a scenario's INDI settings at mass scale ``k`` ("state" G_n is
+    taken at the set-point: the two coincide under tracking; :meth:`NominalG.static`)."""
+    return NominalG(sc.g_source, sc.g_model, k).static()
 
 
 class PredictedBounds(NamedTuple):

@@ -19,7 +19,6 @@ line to say where.
 from __future__ import annotations
 
 import codecs
-import io
 import math
 from pathlib import Path
 

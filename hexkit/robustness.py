@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -39,6 +38,7 @@ from .controllers.base import LoopGains
 from .errors import ParameterError, SingularPoseError, UnknownOptionError
 from .model import HexapodModel
 from .newton_euler import MassProperties
+from .nominal import STATIC_NOMINALS, NominalG
 
 __all__ = [
     "MarginMap",
@@ -52,45 +52,10 @@ __all__ = [
 ]
 
 SCHEMES = ("true", "sync")
-_SOURCES = ("setpoint", "neutral")
-_MODELS = ("full", "platform")
-NOMINALS = tuple(f"{s}-{m}" for s in _SOURCES for m in _MODELS)
-
-
-@dataclass(frozen=True)
-class Nominal:
-    """The controller's G_n (see :class:`hexkit.controllers.IndiController`).
-
-    Attributes:
-        source: "setpoint" (G_n at the pose itself: the set-point of Eq. 24 under perfect
-            tracking) or "neutral" (one constant G_n, at the neutral pose).
-        model: "full" (platform and legs) or "platform" (the simplified M_s of Eq. 24).
-        mass_scale: k, the nominal platform mass and inertia / the true ones [-].
-    """
-
-    source: str = "setpoint"
-    model: str = "platform"
-    mass_scale: float = 1.0
-
-    def __post_init__(self):
-        if self.source not in _SOURCES:
-            raise UnknownOptionError("G_n source", self.source, _SOURCES)
-        if self.model not in _MODELS:
-            raise UnknownOptionError("G_n model", self.model, _MODELS)
-        if not (math.isfinite(self.mass_scale) and self.mass_scale > 0):
-            raise ParameterError("mass_scale", f"must be finite and > 0, got {self.mass_scale!r}")
-
-    @property
-    def name(self) -> str:
-        return f"{self.source}-{self.model}"
-
-    @staticmethod
-    def parse(name: str, mass_scale: float = 1.0) -> "Nominal":
-        """From a name in :data:`NOMINALS`, e.g. "setpoint-platform"."""
-        if name not in NOMINALS:
-            raise UnknownOptionError("nominal G_n", name, NOMINALS)
-        source, model = name.split("-")
-        return Nominal(source, model, mass_scale)
+# The G_n specification is hexkit.nominal's (one place); a static map at a pose sees "state" as
+# "setpoint" (NominalG.static_source), so its names are the static ones.
+NOMINALS = STATIC_NOMINALS
+Nominal = NominalG  # the name this module's API has always used
 
 
 # --- per-eigenvalue margins -------------------------------------------------------------------
@@ -195,7 +160,7 @@ def _loop_unimodal_from(scheme: str, gains: LoopGains, dt: float) -> float:
 def _nominal_parts(hexapod: HexapodModel, kin: BatchKinematics, mp: MassProperties,
                    nominal: Nominal) -> tuple[np.ndarray, np.ndarray | None]:
     # G_n(k)^-1 = k X + Y, X = H^-1 M_p H^-T, Y = H^-1 M_legs H^-T (at the nominal's pose).
-    if nominal.source == "neutral":
+    if nominal.static_source == "neutral":
         kin = batch_kinematics(hexapod, np.zeros((1, 6)))
     Mp, Ml = cartesian_mass_batch(kin, mp)
     Hinv = np.linalg.inv(kin.H)
@@ -256,7 +221,7 @@ class MarginMap(NamedTuple):
     lambda_intervals: dict
 
 
-def margin_map(hexapod: HexapodModel, workspace: Workspace, nominal: Nominal = Nominal(),
+def margin_map(hexapod: HexapodModel, workspace: Workspace, nominal: NominalG = NominalG("setpoint", "platform"),
                gains: LoopGains = LoopGains(), dt: float = 1e-3, mp: MassProperties | None = None) -> MarginMap:
     """The INDI margins (docs/robustness.md) at every reachable pose of ``workspace``, for the
     true plant G (platform and legs, :func:`hexkit.analysis.cartesian_mass_batch`) and the

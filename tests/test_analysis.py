@@ -371,7 +371,7 @@ def test_platform_nominal_upper_bound_closed_form(hexapod):
 def test_bad_nominal_and_scheme_raise():
     """Unknown G_n names and schemes raise UnknownOptionError listing the valid ones."""
     with pytest.raises(hk.UnknownOptionError, match="setpoint-platform"):
-        Nominal.parse("state-full")
+        Nominal.parse("measured-full")
     with pytest.raises(hk.UnknownOptionError, match="sync, true"):
         inner_radius(np.ones(3), "naive")
     with pytest.raises(hk.ParameterError):

@@ -29,7 +29,7 @@ def test_conditioning_example_matches_the_analysis_module():
     z, cond, _, rho = np.array(rows).T
     assert np.all(np.diff(cond) > 0)
     h = load()
-    m = margin_map(h, sample_workspace(h, np.zeros((1, 6))), Nominal())
+    m = margin_map(h, sample_workspace(h, np.zeros((1, 6))), Nominal("setpoint", "platform"))
     neutral = int(np.argmin(np.abs(z)))
     np.testing.assert_allclose(rho[neutral], m.rho["true"][0], rtol=1e-6)
 
