@@ -343,3 +343,14 @@ def cue_extras(motion, result, params: WashoutParams = WashoutParams()) -> dict:
     got = head_cues_from_result(result, params)
     return {"cue_aircraft_specific_force": air_f, "cue_aircraft_rate": air_w,
             "cue_platform_specific_force": np.asarray(got.specific_force), "cue_platform_rate": np.asarray(got.rate)}
+
+
+def simulate_cue(cue: CueResult, motion, scenario, hexapod, params: WashoutParams = WashoutParams()):
+    """Run the cue's platform reference through ``scenario``'s closed loop (its whole length);
+    the result carries the aircraft's and the platform's cues at the pilot's head in its
+    ``extras`` (:func:`cue_extras`), for the replay viewer."""
+    run = scenario.replace(trajectory=cue.pose_series(), duration=float(cue.t[-1]))
+    result = run.simulation(hexapod).run(run.duration)
+    result.extras.update(cue_extras(motion, result, params))
+    return result
+

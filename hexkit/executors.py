@@ -92,7 +92,7 @@ class Job(NamedTuple):
 
 
 def _check_version(version: str | None) -> None:
-    from . import __version__
+    from ._version import __version__
 
     if version is not None and version != __version__:
         raise HexkitError(f"worker runs hexkit {__version__}, the case was planned with hexkit {version}")

@@ -206,6 +206,21 @@ def provenance(parameters: dict) -> dict:
     return {"hexkit_version": __version__, "parameters": parameters}
 
 
+def cli_parameters(args, **resolved) -> dict:
+    """A command line's parameters for :func:`provenance`: every option of the parsed ``args``
+    (``command`` included, defaults filled in), with ``resolved`` values replacing what the
+    command worked out from them."""
+    return {**{k: v for k, v in vars(args).items() if not callable(v)}, **resolved}
+
+
+def wrote(*paths) -> None:
+    """One ``wrote PATH`` line on stderr per output given (None skipped)."""
+    import sys
+
+    for path in filter(None, paths):
+        print(f"wrote {path}", file=sys.stderr)
+
+
 def write_json(path: str | Path, obj, **kwargs) -> Path:
     """Write ``obj`` as indented JSON atomically, through :func:`json_ready` (``kwargs`` go to
     :func:`json.dumps`). The one JSON writer of hexkit."""

@@ -80,6 +80,20 @@ def describe(duration: float) -> str:
             f"{duration:g} s runs, pulse response growth per sample")
 
 
+def check_requested(verify_margin: bool, **options) -> None:
+    """The ``--verify-*`` options (name -> value, None when not given) apply only with
+    ``--verify-margin``.
+
+    Raises:
+        ParameterError: one given without it.
+    """
+    from .errors import ParameterError
+
+    given = [option for option, value in options.items() if value is not None]
+    if given and not verify_margin:
+        raise ParameterError(given[0], "only applies together with --verify-margin")
+
+
 def verify_options(scheme: str = "both", side: str = "both", bisect_tol: float | None = None,
                    duration: float | None = None) -> dict:
     """The checked options of :func:`verify_margins` (defaults: both schemes and sides, tolerance

@@ -314,7 +314,7 @@ def certify(scenario, hexapod=None, quick: bool = False, frequencies=None, execu
         frequencies: Override the frequency set [Hz] (the bump is read at the one nearest 0.5 Hz).
         dofs: The DOFs to test (default all six; a report of fewer is partial).
     """
-    from . import load
+    from .model import load
     from .scenarios import get_scenario
     from .sweeps import map_scenarios
 
@@ -366,3 +366,20 @@ def certify(scenario, hexapod=None, quick: bool = False, frequencies=None, execu
     label = f"{s.controller.upper()}; {label}" + ("; QUICK plan, not for quoting" if quick else "")
     return MotionTestReport(s.name, label, df, threshold, exc, quick, tuple(failures))
 
+
+def write_certification(reports: list, objs: list[dict], outdir):
+    """Write ``certify_<NAME>.json`` per report (its JSON object ``objs[i]``) and the one-page
+    report ``certify_<names>.png`` / ``.pdf`` into ``outdir`` (created); returns the PNG's path."""
+    from pathlib import Path
+
+    from .io import write_json
+    from .motion_plots import plot_certification
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    stem = "certify_" + "_vs_".join(r.scenario for r in reports)
+    for rep, obj in zip(reports, objs):
+        write_json(outdir / f"certify_{rep.scenario}.json", obj)
+    for ext in ("png", "pdf"):
+        plot_certification(reports, outdir / f"{stem}.{ext}")
+    return outdir / f"{stem}.png"

@@ -179,7 +179,7 @@ def plan_sweep(scenario, axis: str, values: Sequence[float] | None = None, durat
         UnknownOptionError: unknown scenario or axis. ParameterError: empty, non-finite or
             out-of-range values, bad duration or seed, a value the scenario cannot take.
     """
-    from . import __version__
+    from ._version import __version__
     from .scenarios import get_scenario
     from .validate import check_steps, integer, limited
 
@@ -211,7 +211,7 @@ def plan_scenarios(scenarios: Sequence, duration: float | None = None) -> SweepP
     Raises:
         ParameterError: no scenarios, or a bad duration.
     """
-    from . import __version__
+    from ._version import __version__
     from .validate import check_steps, limited
 
     scenarios = tuple(scenarios)

@@ -40,6 +40,15 @@ class SweepResult:
     wall_time: float = 0.0
     problems: list[str] = dataclasses.field(default_factory=list)
 
+    def closing_lines(self, where: str) -> list[str]:
+        """What a sweep says when it ends: counts (``where`` the cases ran), bad case files,
+        failed cases."""
+        lines = [f"{len(self.computed)} computed ({where}), {len(self.reused)} reused, {len(self.failed)} failed; "
+                 f"cases in {self.directory}"]
+        lines += [f"hexkit sweep: warning: {problem}" for problem in self.problems]
+        lines += [f"hexkit sweep: case {self.axis} = {value:g} failed: {message}" for value, message in self.failed.items()]
+        return lines
+
     def rows(self) -> list[dict]:
         """One flat row per value: value, key, status ("ok", "diverged", "failed") and the
         simulation summary's numbers (SI units in key names)."""

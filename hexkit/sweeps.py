@@ -175,7 +175,7 @@ def map_scenarios(scenarios: Sequence, duration: float | None = None, executor: 
         One entry per scenario: its summary (or result), or a ``HexkitError`` for a case that
         failed (the others still run).
     """
-    from . import __version__
+    from ._version import __version__
 
     _check_workers(workers)
     spec = model_spec(hexapod)

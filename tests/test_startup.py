@@ -71,9 +71,8 @@ def test_version_is_the_installed_metadata():
         pytest.skip("hexkit is not installed (running from a bare source tree)")
 
 
-# Modules of other owners that still import the package root; each is a note for its owner and
-# must disappear from this list, not grow it.
-_ROOT_IMPORTS_LEFT = {"simulation.py", "sweeps.py", "motion_tests.py", "viewer/runner.py"}
+# Modules allowed to import the package root: none.
+_ROOT_IMPORTS_LEFT: set[str] = set()
 
 
 def _imports_package_root(path: Path) -> bool:

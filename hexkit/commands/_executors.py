@@ -7,8 +7,10 @@ from __future__ import annotations
 import contextlib
 
 
-def add_executor_options(p, duration_help: str = "run length of every case [s] (default: the scenario's)") -> None:
-    p.add_argument("--duration", type=float, help=duration_help)
+def add_executor_options(p, duration_help: str | None = "run length of every case [s] (default: the scenario's)") -> None:
+    """The shared options (``duration_help`` None: no ``--duration``)."""
+    if duration_help is not None:
+        p.add_argument("--duration", type=float, help=duration_help)
     p.add_argument("--workers", type=int, help="local worker processes (default: CPUs; 0: in this process)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (tcp://host:port)")
     p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
@@ -23,7 +25,7 @@ def check_executor_options(args) -> None:
     from ..errors import ParameterError
     from ..validate import integer, limited, name, number
 
-    if args.duration is not None:
+    if getattr(args, "duration", None) is not None:
         limited(args.duration, "--duration", "duration")
     if args.workers is not None:
         integer(args.workers, "--workers", minimum=0, maximum=1024)

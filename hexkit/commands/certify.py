@@ -11,9 +11,7 @@ failed (its points are null; the rest is still written), 2 on bad input.
 
 from __future__ import annotations
 
-import contextlib
-from pathlib import Path
-
+from ._executors import add_executor_options, check_executor_options, open_executor
 from ._io import check_outputs, cli_parameters, provenance, write_json
 
 
@@ -25,32 +23,21 @@ def add_parser(sub) -> None:
     p.add_argument("--outdir", metavar="DIR", help="write the one-page report (PNG and PDF) and per-scenario JSON")
     p.add_argument("--quick", action="store_true",
                    help="2 frequencies (0.5, 2 Hz), one period each, short steps: a smoke test, not for quoting")
-    p.add_argument("--workers", type=int, help="local worker processes (default: CPUs; 0: in this process)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run the cases on the Dask cluster at ADDRESS")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_executor_options(p, None)
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
-    from ..errors import ParameterError
     from ..model import load
-    from ..motion_tests import certify
+    from ..motion_tests import certify, write_certification
     from ..scenarios import get_scenario
     from ..tables import certify_table
 
+    check_executor_options(args)
     check_outputs(("--json", args.json, "file"), ("--outdir", args.outdir, "dir"))
     scenarios = [get_scenario(n) for n in args.scenario]  # unknown names: exit 2 before any work
-    if args.workers is not None and args.workers < 0:
-        raise ParameterError("--workers", f"must be >= 0, got {args.workers}")
-    if args.scheduler and args.workers is not None:
-        raise ParameterError("--scheduler", "runs on the Dask cluster; drop --workers")
     hexapod = load()
-    with contextlib.ExitStack() as stack:
-        executor = None
-        if args.scheduler:
-            from ..sweeps import dask_executor
-
-            executor = stack.enter_context(dask_executor(args.scheduler))
+    with open_executor(args) as executor:
         reports = [certify(s, hexapod, quick=args.quick, executor=executor, workers=args.workers,
                            progress=None if args.no_progress else f"certify {s.name}") for s in scenarios]
     print(certify_table(reports))
@@ -59,14 +46,5 @@ def run(args) -> int:
     if args.json:
         write_json(args.json, objs[0] if len(objs) == 1 else {"scenarios": objs, **stamp})
     if args.outdir is not None:
-        from ..motion_plots import plot_certification
-
-        outdir = Path(args.outdir)
-        outdir.mkdir(parents=True, exist_ok=True)
-        stem = "certify_" + "_vs_".join(r.scenario for r in reports)
-        for rep, obj in zip(reports, objs):
-            write_json(outdir / f"certify_{rep.scenario}.json", obj)
-        for ext in ("png", "pdf"):
-            plot_certification(reports, outdir / f"{stem}.{ext}")
-        print(f"wrote {outdir / (stem + '.png')} and .pdf")
+        print(f"wrote {write_certification(reports, objs, args.outdir)} and .pdf")
     return 1 if any(r.failures for r in reports) else 0

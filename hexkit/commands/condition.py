@@ -57,11 +57,10 @@ def run(args) -> int:
 
     integer(args.seed, "--seed", minimum=0, maximum=2**63 - 1)
     check_outputs(("--json", args.json, "file"), ("--csv", args.csv, "file"), ("--plot", args.plot, "figure"))
-    verify = {"--verify-scheme": args.verify_scheme, "--verify-side": args.verify_side,
-              "--verify-tol": args.verify_tol, "--verify-duration": args.verify_duration}
-    given = [option for option, value in verify.items() if value is not None]
-    if given and not args.verify_margin:
-        raise ParameterError(given[0], "only applies together with --verify-margin")
+    from ..margin_report import check_requested
+
+    check_requested(args.verify_margin, **{"--verify-scheme": args.verify_scheme, "--verify-side": args.verify_side,
+                                           "--verify-tol": args.verify_tol, "--verify-duration": args.verify_duration})
     if args.robot is None:
         report, status = _hexapod(args)
     else:

@@ -65,15 +65,13 @@ def run(args) -> int:
           f"(max use {100 * cue.stroke_use.max():.1f} % on leg {int(cue.stroke_use.argmax())})")
     result = None
     if args.simulate:
-        sim = scenario.replace(trajectory=cue.pose_series(), duration=float(cue.t[-1]))
-        result = sim.simulation(hexapod).run(sim.duration)
+        result = cueing.simulate_cue(cue, motion, scenario, hexapod)
         summary["simulation"] = s = result.summary()
         print(f"{scenario.name}: max |leg error| {1e3 * s['max_abs_leg_error_m']:.4f} mm, "
               f"rms {1e3 * s['rms_leg_error_m']:.4f} mm" + (" (DIVERGED)" if result.diverged else ""))
         if result.diverged:
             print(f"hexkit cue: {result.message}", file=sys.stderr)
         if args.run_out:
-            result.extras.update(cueing.cue_extras(motion, result))
             result.save(args.run_out)
     if args.json:
         write_json(args.json, summary)

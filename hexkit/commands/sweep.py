@@ -69,10 +69,5 @@ def run(args) -> int:
     if args.plot:
         plot_sweep(result, args.plot)
     print(format_table(result))
-    print(f"{len(result.computed)} computed ({where(args)}), {len(result.reused)} reused, {len(result.failed)} failed; "
-          f"cases in {result.directory}", file=sys.stderr)
-    for problem in result.problems:
-        print(f"hexkit sweep: warning: {problem}", file=sys.stderr)
-    for value, message in result.failed.items():
-        print(f"hexkit sweep: case {result.axis} = {value:g} failed: {message}", file=sys.stderr)
+    print("\n".join(result.closing_lines(where(args))), file=sys.stderr)
     return 1 if result.failed else 0

@@ -283,7 +283,7 @@ class SimulationRunner:
         """The last ``record_seconds`` of the run since the last reset or scenario change, as
         ``Simulation.run`` would have logged them (meta: the scenario's, plus controller, rate,
         hexkit version, URDF and ``"source": "hexkit view"``)."""
-        from .. import __version__
+        from .._version import __version__
 
         with self._sim_lock:
             sim = self._sim
