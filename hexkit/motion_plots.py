@@ -47,12 +47,8 @@ def plot_cues(motion, commanded, path: str | Path, delivered=None, cue=None, lab
     axes[0, 1].legend(fontsize=7, loc="best") if cue is not None else None
     for ax in axes[-1]:
         ax.set_xlabel("time t [s]")
-    fig.suptitle("specific force and angular rate at the pilot's head, body axes (x forward, y right, z down)",
-                 fontsize=10)
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _finish(fig, path, "specific force and angular rate at the pilot's head, body axes "
+                              "(x forward, y right, z down)", fontsize=10, dpi=110)
 
 
 def plot_certification(reports, path: str | Path) -> Path:
@@ -104,11 +100,16 @@ def plot_certification(reports, path: str | Path) -> Path:
         f"{d} {lim[d]['min']:+.3f}/{lim[d]['max']:+.3f} {lim[d]['unit']}" for d in DOFS)
     notes = [text] + [f"{rep.scenario}: {rep.label}" for rep in reports]
     ax.text(0.0, 0.02, "\n".join(notes), fontsize=7, va="bottom", transform=ax.transAxes, wrap=True)
-    fig.suptitle("AGARD-AR-144 style motion-system tests on the simulated SRS (simulation, not a machine measurement)",
-                 fontsize=11)
+    return _finish(fig, path, "AGARD-AR-144 style motion-system tests on the simulated SRS "
+                              "(simulation, not a machine measurement)", fontsize=11, dpi=100)
+
+
+def _finish(fig, path: str | Path, title: str, fontsize: float, dpi: int) -> Path:
+    """Title the figure, write it to ``path`` and close it."""
+    fig.suptitle(title, fontsize=fontsize)
     path = Path(path)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    fig.savefig(path, dpi=dpi)
+    _plt().close(fig)
     return path
 
 

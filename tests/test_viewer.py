@@ -358,20 +358,37 @@ def test_runner_keeps_running_when_a_change_cannot_be_applied(hexapod, monkeypat
     assert snap.settings.trajectory != "too high" and snap.settings.speed == 0.5
 
 
-def test_runner_thread_never_runs_ahead_of_wall_time(hexapod):
-    """In its thread the simulation advances, and sim time never exceeds speed x wall time
-    (it may lag on a busy machine)."""
-    runner = SimulationRunner(hexapod, RunnerSettings(speed=0.5))
-    start = time.perf_counter()
+class _ManualClock:
+    """A wall clock the test moves by hand [s]."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def test_runner_thread_follows_its_clock_and_never_runs_ahead(hexapod):
+    """In its thread the simulation catches up with speed x clock time and stops there: with the
+    clock held, sim time stays within one step of 0.5 x clock; moving the clock moves it on, and
+    the next publishing period shows it. (A manual clock: the property does not depend on how
+    fast this machine is.)"""
+    clock = _ManualClock()
+    runner = SimulationRunner(hexapod, RunnerSettings(speed=0.5), clock=clock)
+    dt = runner.simulation.dt
     runner.start()
     try:
-        time.sleep(0.6)
-        snap = runner.snapshot()
-        elapsed = time.perf_counter() - start
+        for now in (0.1, 0.25):
+            clock.now = now
+            _wait(lambda: runner.simulation.t >= 0.5 * now - 0.5 * dt, timeout=60.0)
+            time.sleep(0.2)  # the thread had time to run ahead if it would
+            assert 0.5 * now - 0.5 * dt <= runner.simulation.t <= 0.5 * now + dt
+            clock.now += runner.publish_period  # due to publish (and 8 more steps due)
+            # The snapshot's t is that of the last step taken, one dt behind the state.
+            _wait(lambda: runner.snapshot().t >= 0.5 * now - 1.5 * dt, timeout=60.0)
     finally:
         runner.stop()
     assert not runner.alive
-    assert 0 < snap.t <= 0.5 * elapsed + 2 * runner.simulation.dt
 
 
 def _wait(predicate, timeout: float = 5.0):
@@ -471,9 +488,11 @@ def test_live_errors_surface(hexapod, visuals, server, monkeypatch):
     runner cannot apply is shown in the readouts until a change applies."""
     from hexkit.trajectories import Sine
     from hexkit.viewer import live as live_module
+    from hexkit.viewer import shell
     from hexkit.viewer import presets
 
     notes = []
+    monkeypatch.setattr(shell, "notify_all", lambda server, title, body, **kw: notes.append((title, body)))
     monkeypatch.setattr(live_module, "notify_all", lambda server, title, body, **kw: notes.append((title, body)))
     monkeypatch.setitem(presets.TRAJECTORIES, "too high", Sine("z", 2.0, 0.5, phase=np.pi / 2))
     viewer = live_module.LiveViewer(server, hexapod, visuals=visuals, start_paused=True)
@@ -653,9 +672,10 @@ def test_replay_errors_surface(hexapod, visuals, server, short_result, monkeypat
     """An error while playing is notified to the browsers (once, not at every frame), shown in
     the readouts and kept in last_error; the playback thread goes on."""
     from hexkit.viewer import replay as replay_module
+    from hexkit.viewer import shell
 
     notes = []
-    monkeypatch.setattr(replay_module, "notify_all", lambda server, title, body, **kw: notes.append((title, body)))
+    monkeypatch.setattr(shell, "notify_all", lambda server, title, body, **kw: notes.append((title, body)))
     _, result = short_result
     viewer = replay_module.ReplayViewer(server, hexapod, result, visuals)
 

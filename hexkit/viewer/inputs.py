@@ -29,7 +29,28 @@ from typing import Callable
 from ..errors import HexkitError
 from .presets import SliderRange
 
-__all__ = ["CheckedNumber"]
+__all__ = ["CheckedNumber", "ProgrammaticWrites"]
+
+
+class ProgrammaticWrites:
+    """A per-thread flag: GUI values written by the server inside ``with writes():`` are not user
+    input, so the handle's ``on_update`` callback (which viser runs for them too) can ignore them
+    by checking :attr:`active`."""
+
+    def __init__(self):
+        self._local = threading.local()
+
+    @contextlib.contextmanager
+    def __call__(self):
+        self._local.active = True
+        try:
+            yield
+        finally:
+            self._local.active = False
+
+    @property
+    def active(self) -> bool:
+        return getattr(self._local, "active", False)
 
 
 class CheckedNumber:
@@ -54,21 +75,12 @@ class CheckedNumber:
         self._apply, self._current = apply, current
         self.grace, self.clamp, self.echo_window = grace, clamp, echo_window
         self._written_at = -math.inf  # monotonic time of the last refusal write-back
-        self._local = threading.local()
+        self.writing = ProgrammaticWrites()  # ``with self.writing():`` writes that are not user input
         self._lock = threading.Lock()
         self._timer: threading.Timer | None = None
         self._seq = 0  # counts user updates, so a timer knows whether another value came
         self.messages: list[str] = []  # every refusal, newest last (tests, logs)
         handle.on_update(self._on_update)
-
-    @contextlib.contextmanager
-    def writing(self):
-        """Programmatic writes inside this block do not count as user input."""
-        self._local.writing = True
-        try:
-            yield
-        finally:
-            self._local.writing = False
 
     def set(self, value: float) -> None:
         """Show ``value`` (a value already in effect)."""
@@ -76,7 +88,7 @@ class CheckedNumber:
             self.handle.value = float(value)
 
     def _on_update(self, event) -> None:
-        if getattr(self._local, "writing", False):
+        if self.writing.active:
             return
         value = self.handle.value
         self._disarm()

@@ -15,8 +15,6 @@ widgets go through :class:`hexkit.viewer.inputs.CheckedNumber`: what they show i
 
 from __future__ import annotations
 
-import collections
-import contextlib
 import re
 import tempfile
 import threading
@@ -26,30 +24,16 @@ from pathlib import Path
 from ..errors import HexkitError
 from ..model import HexapodModel
 from ..scenarios import SCENARIOS, get_scenario
-from .display import DisplayControls
-from .inputs import CheckedNumber
-from .panels import PlotPanel, fmt, legs_markdown, notify_all, pose_markdown, readouts_markdown
+from .inputs import CheckedNumber, ProgrammaticWrites
+from .panels import fmt, legs_markdown, notify_all, pose_markdown, readouts_markdown
 from .presets import TRAJECTORIES, mass_scale_range, speed_range
-from .runner import RunnerSettings, SimulationRunner
-from .scene import HexapodScene
+from .runner import RunnerSettings, SimulationRunner, controller_name
+from .shell import ViewerShell, setup_scene
 
 __all__ = ["LiveViewer", "setup_scene"]
 
 
-def setup_scene(server) -> None:
-    """z up, a ground grid under the base plate, a camera that frames the SRS, no shadows
-    (software WebGL spends a third of its time on the shadow pass; "Shadows" turns them on)."""
-    server.scene.set_up_direction("+z")
-    server.scene.configure_default_lights(cast_shadow=False)
-    server.scene.add_grid("/ground", width=10.0, height=10.0, cell_size=0.5, position=(0.0, 0.0, -0.101))
-    # A wide coarse grid as a horizon for the pilot's-eye camera.
-    server.scene.add_grid("/ground_far", width=80.0, height=80.0, cell_size=4.0, section_size=20.0,
-                          position=(0.0, 0.0, -0.102))
-    server.initial_camera.position = (5.2, -5.2, 3.6)
-    server.initial_camera.look_at = (0.0, 0.0, 1.3)
-
-
-class LiveViewer:
+class LiveViewer(ViewerShell):
     """A live closed-loop simulation with controls, readouts and plots.
 
     Args:
@@ -63,28 +47,22 @@ class LiveViewer:
             save). File names are made here, never taken from a browser.
     """
 
+    kind = "live"
+
     def __init__(self, server, hexapod: HexapodModel, settings: RunnerSettings = RunnerSettings(),
                  visuals=None, start_paused: bool = False, display_hz: float = 30.0, plot_hz: float = 10.0,
                  save_dir: str | Path | None = None):
-        self.server = server
         self.save_dir = Path(save_dir) if save_dir is not None else None
         self._saves = 0
         self.runner = SimulationRunner(hexapod, settings)
         self._notes: list = []  # divergence notifications still open
-        self.last_error: Exception | None = None  # of the display loop
-        self._problem = ""  # last display error or refused change, shown in the readouts
         self._notes_lock = threading.Lock()
         if start_paused:
             self.runner.pause()
-        setup_scene(server)
-        self.scene = HexapodScene(server.scene, hexapod, visuals)
-        self._display_period, self._plot_period = 1.0 / display_hz, 1.0 / plot_hz
-        self._local = threading.local()  # .syncing: inside a programmatic GUI write
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-        self.frame_costs = collections.deque(maxlen=300)  # scene update per frame, wall time [s]
-        self.frame_cpu = collections.deque(maxlen=300)  # the same, CPU time of the display thread [s]
-        self.frames_drawn = 0
+        super().__init__(server, hexapod, visuals, display_hz)
+        self._plot_period = 1.0 / plot_hz
+        self._next_panels = 0.0
+        self._syncing = ProgrammaticWrites()  # GUI writes of the server's, not a user's
         self._build_gui(self.runner.settings)
         self.runner.add_listener(self._on_runner_event)
         server.on_client_connect(self._on_connect)
@@ -111,14 +89,8 @@ class LiveViewer:
                                         initial_value=float(s.speed))
             self.noise = gui.add_checkbox("Sensor noise", initial_value=bool(s.noise),
                                           hint="the scenario's noisy sensor, or 1 um noise and quantisation")
-        self.display = DisplayControls(self.server, self.scene)
+        self._add_panels()
         self.force_scale, self.force_input = self.display.force_scale, self.display.force_input
-        with gui.add_folder("Readouts"):
-            self.readouts = gui.add_markdown(readouts_markdown([]))
-        with gui.add_folder("Legs and pose", expand_by_default=False):
-            self.legs = gui.add_markdown("")
-            self.pose = gui.add_markdown("")
-        self.plots = PlotPanel(gui)
 
         self.pause_button.on_click(lambda _: self._toggle_running())
         self.reset_button.on_click(lambda _: self.runner.reset())
@@ -132,6 +104,7 @@ class LiveViewer:
         self.speed_input = CheckedNumber(self.speed, "Speed factor", speed_r,
                                          lambda v: self._request_number("speed", v),
                                          lambda: self.runner.requested().speed)
+        self._mark_ready()
 
     def save_run(self) -> Path:
         """Write the recorded run (:meth:`SimulationRunner.recording`) to an ``.npz`` in
@@ -169,24 +142,12 @@ class LiveViewer:
     def _about_text(self) -> str:
         """The scenario's description and the controller it runs (``Simulation.controller.name``)."""
         sc, sim = self.runner.scenario, self.runner.simulation
-        name = getattr(sim.controller, "name", type(sim.controller).__name__)
-        return f"{sc.description}  \n**controller**: {name}"
+        return f"{sc.description}  \n**controller**: {controller_name(sim.controller)}"
 
     def _request_number(self, key: str, value: float) -> float:
         self.runner.request(**{key: float(value)})
         return float(value)
 
-
-    @contextlib.contextmanager
-    def _syncing(self):
-        self._local.syncing = True
-        try:
-            yield
-        finally:
-            self._local.syncing = False
-
-    def _is_sync(self) -> bool:
-        return getattr(self._local, "syncing", False)
 
     def _reject(self, event, handle, previous, exc: Exception) -> None:
         """An invalid value from a browser: say so to that browser and put the widget back."""
@@ -198,7 +159,7 @@ class LiveViewer:
 
     def _setting_callback(self, handle, key: str):
         def callback(event) -> None:
-            if self._is_sync():
+            if self._syncing.active:
                 return
             value = handle.value
             try:
@@ -208,7 +169,7 @@ class LiveViewer:
         return callback
 
     def _on_scenario(self, event) -> None:
-        if self._is_sync():
+        if self._syncing.active:
             return
         try:
             sc = get_scenario(self.scenario.value)
@@ -273,33 +234,15 @@ class LiveViewer:
     def start(self) -> None:
         """Start the simulation and the display thread."""
         self.runner.start()
-        if self._thread is None:
-            self._stop.clear()
-            self._thread = threading.Thread(target=self._display_loop, name="hexkit-display", daemon=True)
-            self._thread.start()
+        super().start()
 
     def stop(self) -> None:
         """Stop both threads (idempotent). The server is the caller's to stop."""
-        self._stop.set()
-        for field in (self.mass_input, self.speed_input, self.display):
-            field.close()
-        if self._thread is not None:
-            self._thread.join(5.0)
-            self._thread = None
+        super().stop()
         self.runner.stop()
 
-    @property
-    def display_cost_ms(self) -> float:
-        """Mean wall time of a scene update over the recent frames [ms] (nan before the first);
-        includes waiting for the GIL while the simulation thread runs."""
-        costs = list(self.frame_costs)
-        return 1e3 * sum(costs) / len(costs) if costs else float("nan")
-
-    @property
-    def display_cpu_ms(self) -> float:
-        """Mean CPU time of a scene update over the recent frames [ms] (nan before the first)."""
-        costs = list(self.frame_cpu)
-        return 1e3 * sum(costs) / len(costs) if costs else float("nan")
+    def _closables(self) -> tuple:
+        return (self.mass_input, self.speed_input, self.display)
 
     def render(self, force: bool = False) -> bool:
         """Pose the scene from the latest snapshot if it changed; returns whether it did."""
@@ -307,13 +250,7 @@ class LiveViewer:
         key = (snap.steps, snap.generation, snap.diverged) + self.display.key
         if not force and key == getattr(self, "_last_key", None):
             return False
-        t0, c0 = time.perf_counter(), time.thread_time()
-        with self.server.atomic():
-            self.scene.update(snap.pose, snap.F, snap.ref_pose)
-            self.display.drawn(snap.pose)
-        self.frame_cpu.append(time.thread_time() - c0)
-        self.frame_costs.append(time.perf_counter() - t0)
-        self.frames_drawn += 1
+        self._draw(snap.pose, snap.F, snap.ref_pose)
         self._last_key = key
         label = "Pause" if snap.running else "Play"
         if self.pause_button.label != label:
@@ -353,36 +290,11 @@ class LiveViewer:
             self.plots.update(*self.runner.history())
             self._plotted = snap.steps
 
-    def _report_display_error(self, exc: Exception) -> None:
-        """An error of the display loop: kept in :attr:`last_error`, printed, notified (once per
-        distinct message) and shown in the readouts."""
-        self.last_error = exc
-        text = f"{type(exc).__name__}: {exc}"
-        if text == self._problem:
-            return
-        self._problem = text
-        print(f"hexkit viewer: display error: {text}", flush=True)
-        notify_all(self.server, "Display error", text, color="red")
-        with contextlib.suppress(Exception):
+    def _frame(self, now: float) -> None:
+        self.render()
+        if now >= self._next_panels:
             self.refresh_panels()
+            self._next_panels = now + self._plot_period
 
-    def _display_loop(self) -> None:
-        next_frame = next_panels = time.perf_counter()
-        while not self._stop.is_set():
-            start = time.perf_counter()
-            try:
-                self.render()
-                if start >= next_panels:
-                    self.refresh_panels()
-                    next_panels = start + self._plot_period
-            except Exception as exc:  # keep displaying; a removed handle during shutdown, say
-                if self._stop.is_set():
-                    break
-                self._report_display_error(exc)
-                self._stop.wait(1.0)
-            # A fixed frame clock: a slow frame shortens the next wait; a stall skips frames.
-            next_frame += self._display_period
-            now = time.perf_counter()
-            if next_frame < now - self._display_period:
-                next_frame = now
-            self._stop.wait(max(0.0, next_frame - now))
+    def _show_error(self, text: str) -> None:
+        self.refresh_panels()  # the status line shows self._problem

@@ -14,7 +14,6 @@ per distinct message) and in the readouts.
 
 from __future__ import annotations
 
-import collections
 import math
 import threading
 import time
@@ -28,12 +27,10 @@ from ..errors import HexkitError
 from ..kinematics import Pose, forward_kinematics
 from ..model import HexapodModel
 from ..simulation import SimResult
-from .display import DisplayControls
 from .inputs import CheckedNumber
-from .live import setup_scene
+from .panels import CuePlotPanel, fmt, legs_markdown, pose_markdown, readouts_markdown
 from .presets import SliderRange, speed_range
-from .panels import CuePlotPanel, PlotPanel, fmt, legs_markdown, notify_all, pose_markdown, readouts_markdown
-from .scene import HexapodScene
+from .shell import ViewerShell
 
 __all__ = ["ReplayViewer", "check_result"]
 
@@ -82,7 +79,7 @@ def _ranges(rows: np.ndarray, limit: int = 8) -> str:
     return text + (f" and {len(runs) - limit} more runs" if len(runs) > limit else "")
 
 
-class ReplayViewer:
+class ReplayViewer(ViewerShell):
     """Replay of a saved run with a time slider, play/pause and speed.
 
     Args:
@@ -94,12 +91,14 @@ class ReplayViewer:
         display_hz: Refresh rate [Hz].
     """
 
+    kind = "replay"
+    error_title = "Replay error"
+
     def __init__(self, server, hexapod: HexapodModel, result: SimResult, visuals=None,
                  start_paused: bool = False, display_hz: float = 30.0):
         check_result(result)
-        self.server, self.hexapod, self.result = server, hexapod, result
+        self.hexapod, self.result = hexapod, result
         self._plant = ConstrainedDynamics(hexapod)
-        self._period = 1.0 / display_hz
         if result.dt > 0:
             self._dt = float(result.dt)
         else:  # an old file without dt_s in its meta
@@ -109,15 +108,9 @@ class ReplayViewer:
         self._k = 0
         self._playing = not start_paused
         self._clock = (time.perf_counter(), float(result.t[0]))  # (wall, sim) time of the last anchor
-        self.last_error: Exception | None = None
-        self._error_text = ""  # last error shown (notified once per distinct message)
         self._next_panels = 0.0
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
         self._drawn = None
-        self.frame_costs = collections.deque(maxlen=300)
-        setup_scene(server)
-        self.scene = HexapodScene(server.scene, hexapod, visuals)
+        super().__init__(server, hexapod, visuals, display_hz)
         self._build_gui()
 
     def _build_gui(self) -> None:
@@ -135,13 +128,7 @@ class ReplayViewer:
             self.loop = gui.add_checkbox("Loop", initial_value=False)
             sr = speed_range()
             self.speed = gui.add_slider("Speed factor", min=sr.lo, max=sr.hi, step=sr.step, initial_value=1.0)
-        self.display = DisplayControls(self.server, self.scene)
-        with gui.add_folder("Readouts"):
-            self.readouts = gui.add_markdown(readouts_markdown([]))
-        with gui.add_folder("Legs and pose", expand_by_default=False):
-            self.legs = gui.add_markdown("")
-            self.pose = gui.add_markdown("")
-        self.plots = PlotPanel(gui)
+        self._add_panels()
         self.cue_plots = CuePlotPanel(gui) if CuePlotPanel.available(self.result.extras) else None
         self.pause_button.on_click(lambda _: self.set_playing(not self._playing))
         self.step_buttons.on_click(lambda e: self.step(-1 if str(e.target.value).startswith("<") else 1))
@@ -150,6 +137,7 @@ class ReplayViewer:
                                         lambda: float(self.result.t[self._k]), clamp=True)
         self._speed = 1.0
         self.speed_input = CheckedNumber(self.speed, "Speed factor", sr, self._on_speed, lambda: self._speed)
+        self._mark_ready()
 
     # ----- control -----
     @property
@@ -222,12 +210,8 @@ class ReplayViewer:
         key = (k,) + self.display.key
         if not force and key == self._drawn:
             return False
-        t0 = time.perf_counter()
         pose = self.pose_at(k)
-        with self.server.atomic():
-            self.scene.update(pose, self.result.F[k], self._reference_at(k, pose))
-            self.display.drawn(pose)
-        self.frame_costs.append(time.perf_counter() - t0)
+        self._draw(pose, self.result.F[k], self._reference_at(k, pose))
         self._drawn = key
         now = time.perf_counter()
         if force or not self._playing or now >= self._next_panels:  # about 10 Hz while playing
@@ -251,8 +235,8 @@ class ReplayViewer:
             ("sample", f"{k + 1} / {r.steps}"),
         ]
         status = "playing" if self._playing else "paused"
-        if self._error_text:
-            status = f"**ERROR**: {self._error_text}  \n{status}"
+        if self._problem:
+            status = f"**ERROR**: {self._problem}  \n{status}"
         self.readouts.content = readouts_markdown(rows, status)
         g = self.hexapod.geometry
         self.legs.content = legs_markdown(r.L[k], r.L_ref[k], r.F[k], g.min_length, g.max_length)
@@ -280,47 +264,21 @@ class ReplayViewer:
         if at_end and not self.loop.value:
             self.set_playing(False)
 
-    def _report(self, exc: Exception) -> None:
-        """Show an error of the playback loop: notification (once per message), readouts, stdout."""
-        self.last_error = exc
-        text = f"{type(exc).__name__}: {exc}"
-        if text == self._error_text:
-            return
-        self._error_text = text
-        print(f"hexkit viewer: replay error at sample {self._k}: {text}", flush=True)
-        notify_all(self.server, "Replay error", f"at sample {self._k + 1}: {text}", color="red")
-        try:
-            self.readouts.content = readouts_markdown([("sample", f"{self._k + 1} / {self.result.steps}")],
-                                                      f"**ERROR**: {text}")
-        except Exception:  # the GUI itself is broken; the notification and stdout remain
-            pass
+    def _error_context(self) -> str:
+        return f"at sample {self._k + 1}"
+
+    def _show_error(self, text: str) -> None:
+        self.readouts.content = readouts_markdown([("sample", f"{self._k + 1} / {self.result.steps}")],
+                                                  f"**ERROR**: {text}")
 
     def start(self) -> None:
         """Start the playback thread."""
         self._clock = (time.perf_counter(), float(self.result.t[self._k]))
-        if self._thread is None:
-            self._stop.clear()
-            self._thread = threading.Thread(target=self._loop, name="hexkit-replay", daemon=True)
-            self._thread.start()
+        super().start()
 
-    def stop(self) -> None:
-        """Stop the playback thread (idempotent)."""
-        self._stop.set()
-        self.time_input.close()
-        self.speed_input.close()
-        self.display.close()
-        if self._thread is not None:
-            self._thread.join(5.0)
-            self._thread = None
+    def _closables(self) -> tuple:
+        return (self.time_input, self.speed_input, self.display)
 
-    def _loop(self) -> None:
-        while not self._stop.is_set():
-            start = time.perf_counter()
-            try:
-                self._advance_clock()
-                self.render()
-            except Exception as exc:  # a handle removed during shutdown; keep the thread alive otherwise
-                if self._stop.is_set():
-                    break
-                self._report(exc)
-            self._stop.wait(max(0.0, self._period - (time.perf_counter() - start)))
+    def _frame(self, now: float) -> None:
+        self._advance_clock()
+        self.render()

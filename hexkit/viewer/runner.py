@@ -36,7 +36,6 @@ rates and the reference acceleration, so the switch does not kick the loop.
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import threading
 import time
@@ -54,9 +53,14 @@ from ..simulation import SimResult, Simulation
 from ..trajectories import leg_reference
 from .presets import SCENARIO_TRAJECTORY, describe_sensor, has_noise
 from .recorder import RunRecorder
-from .state import History, RunnerSettings, Snapshot, resolve_settings, scenario_for, validate_changes
+from .state import History, RateWindow, RunnerSettings, Snapshot, resolve_settings, scenario_for, validate_changes
 
-__all__ = ["RunnerSettings", "SimulationRunner", "Snapshot"]
+__all__ = ["RunnerSettings", "SimulationRunner", "Snapshot", "controller_name"]
+
+
+def controller_name(controller) -> str:
+    """The controller text ``hexkit simulate`` puts in its meta (``Controller.name``)."""
+    return getattr(controller, "name", type(controller).__name__)
 
 
 class SimulationRunner:
@@ -70,12 +74,15 @@ class SimulationRunner:
         history_hz: Rate at which samples enter the plot window [Hz].
         max_lag: Simulation time [s] the runner may fall behind before it re-anchors.
         record_seconds: Simulation time [s] kept for :meth:`recording` (the newest).
+        clock: The wall clock the thread paces against [s] (tests pass a manual one).
     """
 
     def __init__(self, hexapod: HexapodModel, settings: RunnerSettings = RunnerSettings(),
                  publish_hz: float = 60.0, history_points: int = 300, history_hz: float = 60.0,
-                 max_lag: float = 0.1, record_seconds: float = 60.0):
+                 max_lag: float = 0.1, record_seconds: float = 60.0,
+                 clock: Callable[[], float] = time.perf_counter):
         self.hexapod = hexapod
+        self._clock = clock
         self.publish_period = 1.0 / publish_hz
         self.max_lag = max_lag
         self._history_hz = history_hz
@@ -100,7 +107,7 @@ class SimulationRunner:
         self._dirty = False  # something changed that the next snapshot must show
         self._last_sample = None
         self._max_residual = 0.0
-        self._rtf_window: collections.deque = collections.deque()
+        self._rtf = RateWindow()
         self._anchor()
         self._snapshot = self._make_snapshot()
 
@@ -209,25 +216,25 @@ class SimulationRunner:
 
     # ----- runner thread -----
     def _loop(self) -> None:
-        next_publish = time.perf_counter()
+        next_publish = self._clock()
         while not self._stop.is_set():
             with self._sim_lock:
                 self._apply_pending()
                 if self._running:
-                    now = time.perf_counter()
+                    now = self._clock()
                     target = self._anchor_sim + (now - self._anchor_wall) * self._settings.speed
                     if target - self._sim.t > self.max_lag:
                         self._anchor(keep_rtf=True)  # behind: drop the debt, report it through the RTF
                         target = self._sim.t + self.publish_period * self._settings.speed
                     deadline = now + self.publish_period
-                    while self._running and self._sim.t < target and time.perf_counter() < deadline:
+                    while self._running and self._sim.t < target and self._clock() < deadline:
                         if not self._step():
                             break
                         # Hand the GIL over between steps: otherwise the display and viser's
                         # threads wait up to the 5 ms switch interval for each of their many
                         # acquisitions, and a frame takes tens of milliseconds.
                         time.sleep(0)
-                now = time.perf_counter()
+                now = self._clock()
                 if self._dirty or (self._running and now >= next_publish):
                     self._publish()
                     next_publish = now + self.publish_period
@@ -268,10 +275,10 @@ class SimulationRunner:
 
     def _anchor(self, keep_rtf: bool = False) -> None:
         """Aim at sim time = anchor + speed * (wall time since now)."""
-        self._anchor_wall = time.perf_counter()
+        self._anchor_wall = self._clock()
         self._anchor_sim = self._sim.t
         if not keep_rtf:
-            self._rtf_window.clear()
+            self._rtf.clear()
 
     # ----- applying settings (runner thread, under _sim_lock) -----
     def _build(self, sc: Scenario) -> Simulation:
@@ -287,7 +294,7 @@ class SimulationRunner:
 
         with self._sim_lock:
             sim = self._sim
-            meta = dict(sim.meta, controller=getattr(sim.controller, "name", type(sim.controller).__name__),
+            meta = dict(sim.meta, controller=controller_name(sim.controller),
                         rate_hz=1.0 / sim.dt, hexkit_version=__version__, urdf=str(self.hexapod.urdf_path),
                         source="hexkit view")
             if sim.substeps != 1:
@@ -301,8 +308,7 @@ class SimulationRunner:
     def describe(self) -> str:
         """One line: scenario, its controller (``Simulation.controller.name``) and sensor."""
         sc, sim = self._scenario_now, self._sim
-        name = getattr(sim.controller, "name", type(sim.controller).__name__)
-        return f"scenario {sc.name}: controller {name}; sensor {describe_sensor(sim.sensor_params)}"
+        return f"scenario {sc.name}: controller {controller_name(sim.controller)}; sensor {describe_sensor(sim.sensor_params)}"
 
     def _apply_pending(self) -> None:
         with self._lock:
@@ -338,7 +344,7 @@ class SimulationRunner:
                 if new.noise != old.noise:
                     trial = dataclasses.replace(applied, noise=new.noise)
                     sc = scenario_for(trial)
-                    self._swap_sensor(sc.sensor)
+                    self._sim.set_sensor(sc.sensor)
                     applied, changed = trial, True
                     with self._lock:
                         self._scenario_now = sc
@@ -361,9 +367,6 @@ class SimulationRunner:
                 self._diverged = ""
         self._anchor()
 
-    def _swap_sensor(self, params) -> None:
-        self._sim.set_sensor(params)
-
     # ----- snapshots -----
     def _make_snapshot(self) -> Snapshot:
         sim = self._sim
@@ -380,21 +383,13 @@ class SimulationRunner:
         source = "controller G_n"
         if G is None:
             G, source = sim.plant.effectiveness(), "plant G"
-        now = time.perf_counter()
-        rtf = float("nan")
-        if self._running:
-            w = self._rtf_window
-            w.append((now, sim.t))
-            while len(w) > 2 and now - w[0][0] > 1.0:
-                w.popleft()
-            if len(w) >= 2 and w[-1][0] - w[0][0] > 0.2:
-                rtf = (w[-1][1] - w[0][1]) / (w[-1][0] - w[0][0])
+        rtf = self._rtf.add(self._clock(), sim.t) if self._running else float("nan")
         return Snapshot(float(t), sim.k, self._generation, self._running, self._diverged,
                         Pose(np.array(pose.position), np.array(pose.rotation)),
                         Pose(np.array(ref_pose.position), np.array(ref_pose.rotation)),
                         np.array(L), np.array(L_ref), np.array(F), float(residual), self._max_residual,
                         conditioning(G).cond, source, rtf, self._settings,
-                        getattr(sim.controller, "name", type(sim.controller).__name__),
+                        controller_name(sim.controller),
                         describe_sensor(sim.sensor_params))
 
     def _publish(self) -> None:

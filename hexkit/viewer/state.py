@@ -1,9 +1,11 @@
 """The data the simulation runner shares with the display: the user's settings and the
 :class:`hexkit.scenarios.Scenario` they stand for (:func:`scenario_for`), the published
-:class:`Snapshot`, and the rolling plot window (:class:`History`)."""
+:class:`Snapshot`, the rolling plot window (:class:`History`) and the real-time factor's window
+(:class:`RateWindow`)."""
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -15,7 +17,8 @@ from ..kinematics import Pose
 from ..scenarios import SCENARIOS, Scenario, get_scenario
 from .presets import SCENARIO_TRAJECTORY, TRAJECTORIES, has_noise, mass_scale_range, noisy, quiet, speed_range
 
-__all__ = ["History", "RunnerSettings", "Snapshot", "resolve_settings", "scenario_for", "validate_changes"]
+__all__ = ["History", "RateWindow", "RunnerSettings", "Snapshot", "resolve_settings", "scenario_for",
+           "validate_changes"]
 
 
 @dataclass(frozen=True)
@@ -154,3 +157,24 @@ class History:
         else:
             idx = (np.arange(cap) + self.n) % cap
         return self.t[idx].copy(), self.error[idx].copy(), self.F[idx].copy()
+
+
+class RateWindow:
+    """The real-time factor: simulated time over wall time across the last ``span`` [s] of
+    (wall, sim) samples (nan until the window covers ``min_span`` [s])."""
+
+    def __init__(self, span: float = 1.0, min_span: float = 0.2):
+        self.span, self.min_span = span, min_span
+        self._w: collections.deque = collections.deque()
+
+    def clear(self) -> None:
+        self._w.clear()
+
+    def add(self, wall: float, sim: float) -> float:
+        w = self._w
+        w.append((wall, sim))
+        while len(w) > 2 and wall - w[0][0] > self.span:
+            w.popleft()
+        if len(w) >= 2 and w[-1][0] - w[0][0] > self.min_span:
+            return (w[-1][1] - w[0][1]) / (w[-1][0] - w[0][0])
+        return float("nan")
