@@ -12,15 +12,19 @@ Printed, all measured in this run:
 - one refresh of the readouts, leg and pose tables and plots (10 Hz) [ms], with no client;
 - the runner alone in its thread: real-time factor, and as a ratio of the baseline;
 - the viewer with a browser connected (Debian /usr/bin/chromium through Playwright, software
-  WebGL): real-time factor, display update wall and CPU time per frame, frames drawn.
+  WebGL), for paper-nominal and srs-nominal (``--scenario`` to choose): real-time factor,
+  achieved sim time / wall time over the window, the fraction of one core the viewer's process
+  uses (psutil: user + system CPU time of this process over wall time; simulation, display and
+  viser threads; Chromium is other processes and not counted), display update wall and CPU
+  time per frame, frames drawn.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -28,10 +32,7 @@ import hexkit as hk
 from hexkit.kinematics import pose_from_offset
 from hexkit.scenarios import get_scenario
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                 "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
+from hexkit.viewer.headless import browser_problems, launch, open_viewer_page
 
 
 def bench_step(hexapod, n: int = 2000) -> float:
@@ -95,42 +96,62 @@ def bench_runner(hexapod, seconds: float) -> float:
         runner.stop()
 
 
-def bench_browser(hexapod, seconds: float) -> dict:
+def _cpu(processes) -> float:
+    """User + system CPU time [s] of the processes still alive."""
+    import psutil
+
+    total = 0.0
+    for p in processes:
+        try:
+            total += sum(p.cpu_times()[:2])
+        except psutil.Error:  # ended meanwhile
+            pass
+    return total
+
+
+def bench_browser(hexapod, seconds: float, scenario: str) -> dict:
+    import psutil
     import viser
     from playwright.sync_api import sync_playwright
 
     from hexkit.viewer.live import LiveViewer
+    from hexkit.viewer.runner import RunnerSettings
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    viewer = LiveViewer(server, hexapod)
+    viewer = LiveViewer(server, hexapod, RunnerSettings(scenario=scenario))
     viewer.start()
+    proc = psutil.Process()
     out = {}
     try:
         with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+            browser = launch(p)
             try:
-                page = browser.new_page(viewport={"width": 1280, "height": 800})
                 t0 = time.perf_counter()
-                page.goto(f"http://127.0.0.1:{server.get_port()}")
-                while not server.get_clients() and time.perf_counter() - t0 < 60:
-                    time.sleep(0.1)
-                out["connect_s"] = time.perf_counter() - t0
+                open_viewer_page(browser, f"http://127.0.0.1:{server.get_port()}", {"width": 1280, "height": 800})
+                out["ready_s"] = time.perf_counter() - t0
                 time.sleep(3.0)  # past the first software-WebGL frames
                 frames0 = viewer.frames_drawn
                 rtfs, walls, cpus = [], [], []
-                t_start = time.perf_counter()
+                kids = proc.children(recursive=True)  # Playwright's driver and Chromium's processes
+                cpu0, sim0, t_start = sum(proc.cpu_times()[:2]), viewer.runner.snapshot().t, time.perf_counter()
+                kids0 = _cpu(kids)
                 end = t_start + seconds
                 while time.perf_counter() < end:
                     time.sleep(1.0)
                     rtfs.append(viewer.runner.snapshot().real_time_factor)
                     walls.append(viewer.display_cost_ms)
                     cpus.append(viewer.display_cpu_ms)
+                elapsed = time.perf_counter() - t_start
+                out["cpu_fraction"] = (sum(proc.cpu_times()[:2]) - cpu0) / elapsed
+                out["browser_cpu"] = (_cpu(kids) - kids0) / elapsed
+                out["sim_over_wall"] = (viewer.runner.snapshot().t - sim0) / elapsed
                 out["rtf_median"] = statistics.median(r for r in rtfs if r == r)
                 out["rtf_min"] = min(r for r in rtfs if r == r)
                 out["display_wall_ms"] = statistics.median(walls)
                 out["display_cpu_ms"] = statistics.median(cpus)
                 out["frames"] = viewer.frames_drawn - frames0
-                out["elapsed_s"] = time.perf_counter() - t_start
+                out["elapsed_s"] = elapsed
+                out["diverged"] = viewer.runner.snapshot().diverged
             finally:
                 browser.close()
     finally:
@@ -142,7 +163,9 @@ def bench_browser(hexapod, seconds: float) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0, help="measurement window per live run [s]")
-    parser.add_argument("--no-browser", action="store_true", help="skip the Chromium run")
+    parser.add_argument("--no-browser", action="store_true", help="skip the Chromium runs")
+    parser.add_argument("--scenario", action="append", help="scenario of a Chromium run (repeatable; default "
+                        "paper-nominal and srs-nominal)")
     args = parser.parse_args()
     hexapod = hk.load()
 
@@ -157,14 +180,21 @@ def main() -> None:
     print(f"readouts, tables, plots refresh {1e3 * panels:8.3f} ms wall (at 10 Hz, no client)")
     rtf = bench_runner(hexapod, min(args.seconds, 5.0))
     print(f"runner alone                    RTF {rtf:6.2f}  ({rtf / bound:.2f} of the bound)")
-    if args.no_browser or not CHROMIUM.exists():
-        print("browser run skipped" + ("" if args.no_browser else f" ({CHROMIUM} missing)"))
+    problems = browser_problems()
+    if args.no_browser or problems:
+        print("browser runs skipped" + ("" if args.no_browser else f" ({'; '.join(problems)})"))
         return
-    b = bench_browser(hexapod, args.seconds)
-    print(f"with Chromium connected         RTF median {b['rtf_median']:.2f} (min {b['rtf_min']:.2f}, "
-          f"{b['rtf_median'] / bound:.2f} of the bound); page connected after {b['connect_s']:.1f} s")
-    print(f"display update per frame        {b['display_wall_ms']:8.3f} ms wall, {b['display_cpu_ms']:.3f} ms CPU "
-          f"over {b['frames']} frames ({b['frames'] / b['elapsed_s']:.0f} Hz)")
+    for scenario in args.scenario or ["paper-nominal", "srs-nominal"]:
+        b = bench_browser(hexapod, args.seconds, scenario)
+        print(f"{scenario}, Chromium connected (page ready after {b['ready_s']:.1f} s)"
+              + (f"  DIVERGED: {b['diverged']}" if b["diverged"] else ""))
+        print(f"  sim time / wall time          {b['sim_over_wall']:8.3f}  over {b['elapsed_s']:.1f} s "
+              f"(RTF median {b['rtf_median']:.2f}, min {b['rtf_min']:.2f})")
+        print(f"  viewer process CPU            {b['cpu_fraction']:8.3f} of one core "
+              f"({1 - b['cpu_fraction']:.2f} of a core to spare); Chromium and its driver "
+              f"{b['browser_cpu']:.2f} cores of the machine's {os.cpu_count()}")
+        print(f"  display update per frame      {b['display_wall_ms']:8.3f} ms wall, {b['display_cpu_ms']:.3f} ms CPU "
+              f"over {b['frames']} frames ({b['frames'] / b['elapsed_s']:.0f} Hz)")
 
 
 if __name__ == "__main__":
