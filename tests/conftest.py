@@ -98,3 +98,22 @@ def twist() -> Callable[..., hk.Twist]:
 def small_offset_range() -> np.ndarray:
     """Pose offset ranges for the small platform, [m, rad]."""
     return SMALL_OFFSET_RANGE.copy()
+
+
+@pytest.fixture
+def server():
+    """A viser server of the test's own on a free loopback port, always stopped (viewer tests)."""
+    viser = pytest.importorskip("viser")
+    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        yield s
+    finally:
+        s.stop()
+
+
+@pytest.fixture(scope="module")
+def visuals(hexapod):
+    """The SRS URDF's visuals for the viewer, read once per module."""
+    from hexkit.viewer.visuals import load_visuals
+
+    return load_visuals(hexapod)

@@ -21,7 +21,6 @@ from hexkit.viewer.app import main as app_main
 from hexkit.viewer.presets import NOISE, TRAJECTORIES, mass_scale_range, speed_range
 from hexkit.viewer.runner import RunnerSettings, SimulationRunner
 from hexkit.viewer.scene import HexapodScene, force_colours, wxyz_from_rotation
-from hexkit.viewer.visuals import load_visuals
 
 from conftest import SMALL_PLATFORM
 
@@ -30,20 +29,6 @@ viser = pytest.importorskip("viser")
 # From hexkit.urdf: cylinder visual centre 0.65 m above the lower gimbal, piston visual centre
 # 0.8 m below the upper gimbal, both on the leg axis.
 CYLINDER_CENTRE, PISTON_CENTRE = 0.65, 0.8
-
-
-@pytest.fixture
-def server():
-    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    try:
-        yield s
-    finally:
-        s.stop()
-
-
-@pytest.fixture(scope="module")
-def visuals(hexapod):
-    return load_visuals(hexapod)
 
 
 def test_visuals_cover_the_srs_urdf(hexapod, visuals):

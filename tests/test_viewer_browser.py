@@ -97,31 +97,18 @@ def browser():
             b.close()
 
 
-@pytest.fixture(scope="module")
-def visuals(hexapod):
-    from hexkit.viewer.visuals import load_visuals
-
-    return load_visuals(hexapod)
-
-
 @pytest.fixture
-def viewer(hexapod, visuals, browser):
+def viewer(hexapod, visuals, browser, server):
     """A paused live viewer of its own on a fresh server (software WebGL draws its first frame
     sooner without a stream of updates; tests press Play on the page)."""
-    import viser
-
     from hexkit.viewer.live import LiveViewer
 
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    live = None
+    live = LiveViewer(server, hexapod, visuals=visuals, start_paused=True)
+    live.start()
     try:
-        live = LiveViewer(server, hexapod, visuals=visuals, start_paused=True)
-        live.start()
         yield live
     finally:
-        if live is not None:
-            live.stop()
-        server.stop()
+        live.stop()
 
 
 @pytest.fixture
