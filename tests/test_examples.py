@@ -42,3 +42,22 @@ def test_custom_trajectory_example_runs(duration):
     # Measured 2.21e-5 and 1.80e-5 m (bounds 1.5x either way: deterministic, seeded noise).
     for s, ref in zip(out, (2.21e-5, 1.80e-5)):
         assert not s["diverged"] and ref / 1.5 < s["max_abs_leg_error_m"] < 1.5 * ref
+
+
+def test_sample_reference_csv_loads_and_runs():
+    """examples/reference_surge_pitch.csv loads through the public API and drives a short run:
+    the run's first reference leg lengths are the IK (an independent route) of the file's first
+    row, and paper-nominal tracks it without diverging."""
+    import hexkit as hk
+
+    path = EXAMPLES / "reference_surge_pitch.csv"
+    data = np.loadtxt(path, delimiter=",", comments="#", skiprows=5)  # header on line 5
+    series = hk.PoseSeries.from_csv(path)
+    np.testing.assert_allclose(series.offset(data[100, 0])[0], data[100, 1:], atol=1e-12)  # a sample is a knot
+    hexapod = hk.load()
+    result = hk.get_scenario("paper-nominal").replace(trajectory=series).simulation(hexapod).run(0.3)
+    first = hk.inverse_kinematics(hexapod, hk.pose_from_offset(hexapod, data[0, 1:])).lengths
+    np.testing.assert_allclose(result.L_ref[0], first, atol=1e-12)
+    summary = result.summary()
+    # Measured 3.98e-7 m (the ideal loop, deterministic); the bound allows 2.5x.
+    assert not summary["diverged"] and 1e-7 < summary["max_abs_leg_error_m"] < 1e-6
