@@ -105,10 +105,11 @@ def plot_certification(reports, path: str | Path) -> Path:
 
 
 def _finish(fig, path: str | Path, title: str, fontsize: float, dpi: int) -> Path:
-    """Title the figure, write it to ``path`` and close it."""
+    """Title the figure, write it to ``path`` atomically (:func:`hexkit.io.save_figure`) and close it."""
+    from .io import save_figure
+
     fig.suptitle(title, fontsize=fontsize)
-    path = Path(path)
-    fig.savefig(path, dpi=dpi)
+    path = save_figure(fig, path, dpi=dpi)
     _plt().close(fig)
     return path
 

@@ -37,3 +37,24 @@ def test_cli_table_lists_every_subcommand():
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     for name in sub.choices:
         assert f"`hexkit {name}" in text, name
+
+
+def test_license_and_citation_match_the_readme():
+    """LICENSE is the MIT text pyproject declares; CITATION.cff cites the paper with the title
+    and DOI the README gives (the title as in the paper's own text)."""
+    assert re.search(r'license = \{ text = "MIT" \}', (ROOT / "pyproject.toml").read_text())
+    assert (ROOT / "LICENSE").read_text().startswith("MIT License")
+    cff = (ROOT / "CITATION.cff").read_text()  # read as text: PyYAML is not a test dependency
+    paper = cff.split("references:", 1)[1]
+    title = re.search(r'^\s+title: "(.+)"$', paper, flags=re.M).group(1)
+    doi = re.search(r"^\s+doi: (\S+)$", paper, flags=re.M).group(1)
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    assert f'"{title}"' in readme and f"doi:{doi}" in readme
+    assert re.findall(r"family-names: (\w+)", paper) == ["Huang", "Pool", "Stroosma", "Chu", "Mulder"]
+
+
+def test_files_the_readme_points_to_exist():
+    """The example files and documents the README names are in the repository."""
+    text = (ROOT / "README.md").read_text()
+    for rel in re.findall(r"`((?:examples|docs)/[\w./-]+\.(?:py|csv|md))`", text):
+        assert (ROOT / rel).is_file(), rel

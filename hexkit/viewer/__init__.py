@@ -7,8 +7,10 @@ Modules: :mod:`.visuals` (URDF visuals -> meshes tied to Pinocchio frames, drawn
 :mod:`.state` (its settings and the Scenario they stand for, snapshots, plot window),
 :mod:`.recorder` (the live run kept for saving), :mod:`.presets` (the GUI choices and ranges),
 :mod:`.inputs` (number widgets that show what runs), :mod:`.panels` (plots, readouts, tables),
-:mod:`.display` (ghosts, colouring, cameras), :mod:`.live` (:class:`LiveViewer`), :mod:`.replay`
-(:class:`ReplayViewer`), :mod:`.app` (options, :func:`serve`, :func:`main`).
+:mod:`.display` (ghosts, colouring, cameras), :mod:`.shell` (what both viewers share: panels, the
+display thread, errors, the readiness marker), :mod:`.live` (:class:`LiveViewer`), :mod:`.replay`
+(:class:`ReplayViewer`), :mod:`.app` (options, :func:`serve`, :func:`main`), :mod:`.headless`
+(driving a viewer from headless Chromium: tests, benchmarks).
 
 Names are imported lazily so that ``import hexkit.viewer`` (and ``hexkit --help``) does not
 import viser.
