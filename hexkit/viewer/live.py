@@ -27,7 +27,7 @@ from ..scenarios import SCENARIOS, get_scenario
 from .inputs import CheckedNumber, ProgrammaticWrites
 from .panels import fmt, legs_markdown, notify_all, pose_markdown, readouts_markdown
 from .presets import TRAJECTORIES, mass_scale_range, speed_range
-from .runner import RunnerSettings, SimulationRunner, controller_name
+from .runner import RunnerSettings, SimulationRunner
 from .shell import ViewerShell, setup_scene
 
 __all__ = ["LiveViewer", "setup_scene"]
@@ -142,7 +142,7 @@ class LiveViewer(ViewerShell):
     def _about_text(self) -> str:
         """The scenario's description and the controller it runs (``Simulation.controller.name``)."""
         sc, sim = self.runner.scenario, self.runner.simulation
-        return f"{sc.description}  \n**controller**: {controller_name(sim.controller)}"
+        return f"{sc.description}  \n**controller**: {sim.controller.name}"
 
     def _request_number(self, key: str, value: float) -> float:
         self.runner.request(**{key: float(value)})

@@ -55,12 +55,7 @@ from .presets import SCENARIO_TRAJECTORY, describe_sensor, has_noise
 from .recorder import RunRecorder
 from .state import History, RateWindow, RunnerSettings, Snapshot, resolve_settings, scenario_for, validate_changes
 
-__all__ = ["RunnerSettings", "SimulationRunner", "Snapshot", "controller_name"]
-
-
-def controller_name(controller) -> str:
-    """The controller text ``hexkit simulate`` puts in its meta (``Controller.name``)."""
-    return getattr(controller, "name", type(controller).__name__)
+__all__ = ["RunnerSettings", "SimulationRunner", "Snapshot"]
 
 
 class SimulationRunner:
@@ -294,7 +289,7 @@ class SimulationRunner:
 
         with self._sim_lock:
             sim = self._sim
-            meta = dict(sim.meta, controller=controller_name(sim.controller),
+            meta = dict(sim.meta, controller=sim.controller.name,
                         rate_hz=1.0 / sim.dt, hexkit_version=__version__, urdf=str(self.hexapod.urdf_path),
                         source="hexkit view")
             if sim.substeps != 1:
@@ -308,7 +303,7 @@ class SimulationRunner:
     def describe(self) -> str:
         """One line: scenario, its controller (``Simulation.controller.name``) and sensor."""
         sc, sim = self._scenario_now, self._sim
-        return f"scenario {sc.name}: controller {controller_name(sim.controller)}; sensor {describe_sensor(sim.sensor_params)}"
+        return f"scenario {sc.name}: controller {sim.controller.name}; sensor {describe_sensor(sim.sensor_params)}"
 
     def _apply_pending(self) -> None:
         with self._lock:
@@ -379,7 +374,7 @@ class SimulationRunner:
             L = inverse_kinematics(self.hexapod, pose, check_stroke=False).lengths
             L_ref, _, _, ref_pose = leg_reference(self.hexapod, sim.trajectory, sim.t, check_stroke=False)
             F, residual, t = sim.F, 0.0, sim.t
-        G = getattr(sim.controller, "last_G", None)
+        G = sim.controller.last_G
         source = "controller G_n"
         if G is None:
             G, source = sim.plant.effectiveness(), "plant G"
@@ -389,7 +384,7 @@ class SimulationRunner:
                         Pose(np.array(ref_pose.position), np.array(ref_pose.rotation)),
                         np.array(L), np.array(L_ref), np.array(F), float(residual), self._max_residual,
                         conditioning(G).cond, source, rtf, self._settings,
-                        controller_name(sim.controller),
+                        sim.controller.name,
                         describe_sensor(sim.sensor_params))
 
     def _publish(self) -> None:
