@@ -275,7 +275,7 @@ def _draw_all(jobs: list, workers: int | None) -> None:
 
 
 def write_paper_outputs(rep: PaperReproduction, outdir: str | Path, parameters: dict | None = None,
-                        workers: int | None = None) -> dict:
+                        workers: int | None = 0) -> dict:
     """Write every file of a reproduction into ``outdir`` (created if missing): per run its
     ``.npz`` and tracking figure, Fig. 4 of paper-nominal on each loop, Figs. 5-7, the summary
     chart and the comparison figure, then the manifest ``summary.json`` (module docstring).
@@ -283,7 +283,8 @@ def write_paper_outputs(rep: PaperReproduction, outdir: str | Path, parameters: 
     Args:
         parameters: Replace the reproduction's ``parameters`` in the manifest (e.g. a command
             line).
-        workers: Processes drawing the figures (default: one per CPU; 0: in this process).
+        workers: Processes drawing the figures (None: one per CPU; default 0: in this process;
+            ``hexkit paper`` draws on one per CPU).
 
     Returns:
         The manifest: :meth:`PaperReproduction.to_json` with ``files``.

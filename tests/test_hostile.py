@@ -174,6 +174,7 @@ def fast_paper(monkeypatch, paper_rep):
     import hexkit.plots
 
     monkeypatch.setattr(hexkit.paper, "reproduce_paper", lambda *a, **k: paper_rep)
+    monkeypatch.setattr(hexkit.paper, "_draw_all", lambda jobs, workers: [hexkit.paper._draw(j) for j in jobs])
     for name in ("plot_comparison", "plot_leg_errors", "plot_leg_lengths", "plot_paper_summary", "plot_tracking"):
         monkeypatch.setattr(hexkit.plots, name, lambda _r, path, *a, **k: hio.write_text(path, "png"))
     return monkeypatch
