@@ -212,10 +212,10 @@ def test_failed_case_is_reported_not_stored(tmp_path):
 def test_worker_with_another_hexkit_version_fails_the_case(tmp_path, monkeypatch):
     """A process whose hexkit version differs from the one that planned the case refuses to run
     it (its result would be stored under the planner's version key)."""
-    import hexkit
+    import hexkit._version
 
     plan = plan_sweep(BASE, "rate_hz", [100.0], 0.05)
-    monkeypatch.setattr(hexkit, "__version__", plan.cases[0].version + ".other")
+    monkeypatch.setattr(hexkit._version, "__version__", plan.cases[0].version + ".other")
     with pytest.raises(HexkitError, match="worker runs hexkit"):
         run_case(plan.scenarios[0], 0.05, plan.cases[0].version)
 
