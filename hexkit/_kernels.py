@@ -28,7 +28,7 @@ except ImportError:  # pragma: no cover - numba is a declared dependency
             return args[0]
         return lambda f: f
 
-__all__ = ["joint_forces", "platform_rates", "spd_solve", "tree_map", "tree_state"]
+__all__ = ["cholesky", "joint_forces", "platform_rates", "spd_solve", "tree_map", "tree_state"]
 
 
 @njit(cache=True)
@@ -234,14 +234,10 @@ def platform_rates(x, ddq, ff_v, out):
 
 
 @njit(cache=True)
-def spd_solve(A, b, out):
-    """Solve A x = b for a symmetric positive definite A (n, n) by Cholesky into ``out`` (n,);
-    returns False (``out`` untouched) when A is not numerically positive definite.
-
-    numpy's general ``solve`` costs ~20 us of call overhead on 6 x 6; this about 1 us.
-    """
+def cholesky(A, C):
+    """The lower Cholesky factor C (n, n) of a symmetric positive definite A, A = C C^T, into
+    ``C`` (its upper triangle left as it was); False when A is not numerically positive definite."""
     n = A.shape[0]
-    C = np.zeros((n, n))
     for j in range(n):
         d = A[j, j]
         for k in range(j):
@@ -254,6 +250,20 @@ def spd_solve(A, b, out):
             for k in range(j):
                 s -= C[i, k] * C[j, k]
             C[i, j] = s / C[j, j]
+    return True
+
+
+@njit(cache=True)
+def spd_solve(A, b, out):
+    """Solve A x = b for a symmetric positive definite A (n, n) by Cholesky into ``out`` (n,);
+    returns False (``out`` untouched) when A is not numerically positive definite.
+
+    numpy's general ``solve`` costs ~20 us of call overhead on 6 x 6; this about 1 us.
+    """
+    n = A.shape[0]
+    C = np.empty((n, n))
+    if not cholesky(A, C):
+        return False
     y = np.empty(n)
     for i in range(n):
         s = b[i]

@@ -34,11 +34,11 @@ from ._loop_parts import (CF_ACT_LIMIT, CF_ACT_RATE, CF_ACT_TAU, CF_CTRL_LIMIT, 
                           CF_DIVERGENCE, CF_DT, CF_FK_TOL, CF_HYD_AREA, CF_KD, CF_KI, CF_KP, CF_QUANT, CI_ACTUATOR,
                           CI_CONTROLLER, CI_DELAY, CI_F0_DELAY, CI_F0_END, CI_F0_FILTER, CI_F0_MODEL, CI_F0_WINDOW,
                           CI_FEEDFORWARD, CI_FORCE_LIMIT, CI_G_MODEL, CI_G_SOURCE, CI_HYD_FF, CI_NOISE, CI_PID_FF,
-                          CI_SENSOR_FILTER, CI_SENSOR_TRUE, CI_SUBSTEPS, CI_VELOCITY_LIMIT, biquad, clip,
+                          CI_SAME_GEOMETRY, CI_SENSOR_FILTER, CI_SENSOR_TRUE, CI_SUBSTEPS, CI_VELOCITY_LIMIT, biquad, clip,
                           coupled_rk4, derivative, gap, lag_at, lag_interval, platform_mass, rk4, tree,
                           virtual_control, work)
 from ._packed import _unpack, effectiveness_of
-from ._reduced import _placements, _reduced_mass
+from ._reduced import _placements, _reduced_mass, closure_gap
 
 __all__ = ["run_loop"]
 
@@ -89,8 +89,10 @@ def _pose_state(position, R, xp):
 
 
 @njit(cache=True)
-def _indi(ci, cf, N, Wn, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
-    """:meth:`hexkit.controllers.IndiController.step` into Fn; returns a status code."""
+def _indi(ci, cf, N, Wn, W, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
+    """:meth:`hexkit.controllers.IndiController.step` into Fn; returns a status code. With the
+    "state" source on a nominal model of the plant's geometry, the velocity map and joint
+    placements of the plant at x (``W``, the sample's true leg state) serve G_n as they are."""
     c_hist, c_iv, c_force, c_z, b, a, G_fixed, mp = ctrl[:8]
     src = ci[CI_G_SOURCE]
     if src == 2:
@@ -101,17 +103,22 @@ def _indi(ci, cf, N, Wn, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
             xp[:7] = x[:7]
         else:
             _pose_state(ref[3][i], ref[4][i], xp)
-        tree(N, Wn, xp)
+        if src == 0 and ci[CI_SAME_GEOMETRY]:
+            T, Rm, pm = W[2], W[7], W[8]
+        else:
+            tree(N, Wn, xp)
+            T, Rm, pm = Wn[2], Wn[7], Wn[8]
         nM = Wn[5]
         if ci[CI_G_MODEL] == 0:
-            _placements(Wn[0], N[15], N[16], N[17], N[20], N[21], N[18], Wn[7], Wn[8])
-            _reduced_mass(N[15], N[16], N[17], N[19], N[22], N[23], N[24], Wn[7], Wn[8], Wn[2], Wn[12], nM)
+            if not (src == 0 and ci[CI_SAME_GEOMETRY]):
+                _placements(Wn[0], N[15], N[16], N[17], N[20], N[21], N[18], Rm, pm)
+            _reduced_mass(N[15], N[16], N[17], N[19], N[22], N[23], N[24], Rm, pm, T, Wn[12], nM)
         else:
             R = np.empty((3, 3))
             _rotation(xp, R)
             platform_mass(mp, R, nM)
         G = np.empty((6, 6))
-        if not effectiveness_of(Wn[2], nM, N[12], G):
+        if not effectiveness_of(T, nM, N[12], G):
             return 13
         for r in range(6):
             for s in range(6):
@@ -304,12 +311,17 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
         t = (t0_index + i) * cf[CF_DT]
         # -- true leg state at x
         if ci[CI_SENSOR_TRUE]:
-            if not derivative(P, W, x, F, out13):
+            if not derivative(P, W, x, F, out13):  # also the tree and its placements at x
+                if i > 0:
+                    log_res[i - 1] = gap(P, W, x)
                 return 10, i
             for k in range(6):
                 Ldd[k] = ddq[act_v[k]]
         else:
             tree(P, W, x)
+            _placements(q, P[15], P[16], P[17], P[20], P[21], P[18], W[7], W[8])
+        if i > 0:  # the closure gap of the state the previous sample's step ended at, x
+            log_res[i - 1] = closure_gap(P[15], W[7], W[8], P[26], P[27], P[28], P[29])
         finite, worst = True, 0.0
         for k in range(6):
             L[k] = q[act_q[k]]
@@ -331,7 +343,7 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
             return 3, i
         _sense(ci, cf, sensor, i, L, Ld, Ldd, yL, mLd, mLdd)
         if kind == 0:
-            code = _indi(ci, cf, N, Wn, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs)
+            code = _indi(ci, cf, N, Wn, W, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs)
         elif kind == 1:
             code = _ndi(ci, cf, N, Wn, ctrl, stroke, info, i, ref, yL, mLd, Fn, Gs)
         else:
@@ -364,7 +376,6 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
         code = _drive(ci, cf, P, W, act, gl, xs, Fn, applied, buf)
         if code != 0:
             return code, i
-        log_res[i] = gap(P, W, xs)  # the kernel's own tree configuration at the new state
         log_L[i], log_Ld[i], log_F[i], log_Fcmd[i] = L, Ld, applied, Fn
         F_cmd[:] = Fn
         for a in range(6):
@@ -377,4 +388,6 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
         x[:] = xs
         if kind != 2:
             G_last[:, :] = Gs
+    if n > 0:  # the last sample's closure gap (the others at the start of the next sample)
+        log_res[n - 1] = gap(P, W, x)
     return 0, n

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._kernels import njit, spd_solve, tree_map
+from ._kernels import cholesky, njit, tree_map
 from ._reduced import JOINT_CODES, _placements, closure_gap, reduced_derivative, reduced_rk4
 
-__all__ = ["JointTable", "effectiveness_of", "pack", "packed_eval"]
+__all__ = ["JointTable", "effectiveness_of", "pack", "packed_eval", "same_geometry"]
 
 
 class JointTable:
@@ -90,6 +90,24 @@ def pack(layout, friction, table, closures) -> tuple[np.ndarray, np.ndarray]:
     return ints, floats
 
 
+def same_geometry(a: tuple, b: tuple) -> bool:
+    """Whether two packed models (ints, floats) have the same tree and geometry (joints,
+    placements, axes, legs, closures, gravity) and differ at most in inertias and friction: the
+    velocity map and joint placements of one then serve the other."""
+    (ia, fa), (ib, fb) = a, b
+    if ia.shape != ib.shape or not np.array_equal(np.delete(ia, 2), np.delete(ib, 2)):
+        return False
+    nj, nc = int(ia[0]), int(ia[1])
+
+    def geometry(ints, floats):
+        nf = int(ints[2])
+        o = 102 + nf  # after the layout and the friction
+        g = 3 * nj + 9 * nj + 3 * nj  # axis, Rp, pp
+        i = 13 * nj  # mass (1), lever (3) and inertia (9) per joint
+        return np.concatenate([floats[:102], floats[o:o + g], floats[o + g + i:o + g + i + 3 + 6 * nc]])
+    return bool(np.array_equal(geometry(ia, fa), geometry(ib, fb)))
+
+
 @njit(cache=True)
 def _unpack(ints, floats):
     nj, nc, nf, ff_q, ff_v = ints[0], ints[1], ints[2], ints[3], ints[4]
@@ -140,20 +158,25 @@ def _unpack(ints, floats):
 
 @njit(cache=True)
 def effectiveness_of(T, Mred, act_v, G):
-    """G = T_a (T^T M T)^-1 T_a^T (6, 6) into ``G`` (not symmetrised), T_a the actuator rows of
-    the velocity map T (= H^T); False if T^T M T is not positive definite."""
-    col = np.empty(6)
-    rhs = np.empty(6)
+    """G = T_a (T^T M T)^-1 T_a^T (6, 6) into ``G``, T_a the actuator rows of the velocity map T
+    (= H^T), as Y^T Y with Y = C^-1 T_a^T and T^T M T = C C^T (one Cholesky factor for the six
+    columns; G symmetric by construction); False if T^T M T is not positive definite."""
+    C = np.empty((6, 6))
+    if not cholesky(Mred, C):
+        return False
+    Y = np.empty((6, 6))  # Y = C^-1 T_a^T, so that G = Y^T Y (symmetric by construction)
     for j in range(6):
         for r in range(6):
-            rhs[r] = T[act_v[j], r]
-        if not spd_solve(Mred, rhs, col):
-            return False
-        for i in range(6):
+            s = T[act_v[j], r]
+            for k in range(r):
+                s -= C[r, k] * Y[k, j]
+            Y[r, j] = s / C[r, r]
+    for i in range(6):
+        for j in range(i, 6):
             s = 0.0
             for r in range(6):
-                s += T[act_v[i], r] * col[r]
-            G[i, j] = s
+                s += Y[r, i] * Y[r, j]
+            G[i, j] = G[j, i] = s
     return True
 
 

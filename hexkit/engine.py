@@ -57,6 +57,7 @@ class CompiledLoop:
 
     def __init__(self, sim):
         from . import _loop_parts as L
+        from ._packed import same_geometry
         from .dynamics import ReducedDynamics, _announce_compilation
 
         _announce_compilation("loop")
@@ -124,6 +125,7 @@ class CompiledLoop:
             cf[L.CF_HYD_TAUV], cf[L.CF_HYD_LEAK] = act.tau_v, h.leakage_m3_per_s_Pa
         ci[L.CI_FORCE_LIMIT] = sim.force_limit is not None
         ci[L.CI_VELOCITY_LIMIT] = sim.velocity_limit is not None
+        ci[L.CI_SAME_GEOMETRY] = same_geometry((sim.plant._ints, sim.plant._floats), (nominal._ints, nominal._floats))
         self.ci, self.cf, self.nominal = ci, cf, nominal
         g = sim.hexapod.geometry
         self.stroke = np.ascontiguousarray(np.stack([g.min_length, g.max_length]), dtype=float)

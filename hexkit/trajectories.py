@@ -39,6 +39,7 @@ __all__ = [
     "leg_reference",
     "platform_reference",
     "sample_leg_reference",
+    "sample_offsets",
 ]
 
 _DOFS = DOFS
@@ -50,6 +51,27 @@ class Trajectory(Protocol):
     def offset(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(offset, offset_dot, offset_ddot) at time ``t`` [s]; units [m, rad], per s, per s^2."""
         ...
+
+
+def sample_offsets(trajectory: Trajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(offsets, rates, accelerations), each (n, 6), at the times ``t`` (n,): the trajectory's
+    own vectorised ``offsets(t)`` when it has one (the built-in ones), else ``offset`` sample by
+    sample (a user's trajectory needs only ``offset``)."""
+    t = np.asarray(t, dtype=float)
+    many = getattr(trajectory, "offsets", None)
+    if many is not None:
+        return many(t)
+    P, V, A = np.empty((t.size, 6)), np.empty((t.size, 6)), np.empty((t.size, 6))
+    for k in range(t.size):
+        P[k], V[k], A[k] = trajectory.offset(float(t[k]))
+    return P, V, A
+
+
+def _on_dofs(dof: str, p, v, a) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_on_dof` for arrays of samples: (n, 6) each, zero except on ``dof``."""
+    out = np.zeros((3, np.size(p), 6))
+    out[:, :, _DOFS.index(dof)] = p, v, a
+    return out[0], out[1], out[2]
 
 
 def _check_dof(dof: str) -> None:
@@ -99,6 +121,17 @@ class Circle:
         a[:2] = -r * w * w * c, -r * w * w * s
         return p, v, a
 
+    def offsets(self, t: np.ndarray):
+        """:meth:`offset` at the times ``t`` (n,), each (n, 6)."""
+        w = 2 * math.pi / self.period
+        c, s = np.cos(w * t), np.sin(w * t)
+        r = self.radius
+        p, v, a = np.zeros((t.size, 6)), np.zeros((t.size, 6)), np.zeros((t.size, 6))
+        p[:, 0], p[:, 1] = r * c, r * s
+        v[:, 0], v[:, 1] = -r * w * s, r * w * c
+        a[:, 0], a[:, 1] = -r * w * w * c, -r * w * w * s
+        return p, v, a
+
 
 @dataclass(frozen=True)
 class Sine:
@@ -122,6 +155,12 @@ class Sine:
         w = 2 * math.pi * self.frequency
         A, arg = self.amplitude, w * t + self.phase
         return _on_dof(self.dof, A * math.sin(arg), A * w * math.cos(arg), -A * w * w * math.sin(arg))
+
+    def offsets(self, t: np.ndarray):
+        """:meth:`offset` at the times ``t`` (n,), each (n, 6)."""
+        w = 2 * math.pi * self.frequency
+        A, arg = self.amplitude, w * t + self.phase
+        return _on_dofs(self.dof, A * np.sin(arg), A * w * np.cos(arg), -A * w * w * np.sin(arg))
 
 
 @dataclass(frozen=True)
@@ -151,6 +190,14 @@ class FilteredStep:
         w = 2 * math.pi * self.bandwidth
         e, A = math.exp(-w * tau), self.amplitude
         return _on_dof(self.dof, A * (1 - (1 + w * tau) * e), A * w * w * tau * e, A * w * w * (1 - w * tau) * e)
+
+    def offsets(self, t: np.ndarray):
+        """:meth:`offset` at the times ``t`` (n,), each (n, 6)."""
+        tau = np.maximum(t - self.t_step, 0.0)  # zero before the step: every term vanishes
+        w = 2 * math.pi * self.bandwidth
+        e, A = np.exp(-w * tau), self.amplitude
+        return _on_dofs(self.dof, A * (1 - (1 + w * tau) * e), A * w * w * tau * e,
+                        np.where(tau > 0, A * w * w * (1 - w * tau) * e, 0.0))
 
 
 @dataclass(frozen=True)
@@ -188,6 +235,16 @@ class FadeIn:
         dds = 60 * u * (1 - u) * (1 - 2 * u) / (T * T)
         return s * p, ds * p + s * v, dds * p + 2 * ds * v + s * a
 
+    def offsets(self, t: np.ndarray):
+        """:meth:`offset` at the times ``t`` (n,), each (n, 6)."""
+        p, v, a = sample_offsets(self.inner, t)
+        T = self.duration
+        u = np.clip(t / T, 0.0, 1.0)[:, None]
+        s = u**3 * (10 - 15 * u + 6 * u * u)
+        ds = 30 * u * u * (1 - u) ** 2 / T
+        dds = 60 * u * (1 - u) * (1 - 2 * u) / (T * T)
+        return s * p, ds * p + s * v, dds * p + 2 * ds * v + s * a
+
 
 class PoseSeries:
     """A 6-DOF pose time series, interpolated by a C2 cubic spline (so velocities and
@@ -218,6 +275,13 @@ class PoseSeries:
         if tc != t:
             return p, np.zeros(6), np.zeros(6)
         return p, s(tc, 1), s(tc, 2)
+
+    def offsets(self, t: np.ndarray):
+        """:meth:`offset` at the times ``t`` (n,), each (n, 6)."""
+        tc = np.clip(t, self.t0, self.t1)
+        inside = (tc == t)[:, None]
+        s = self._spline
+        return s(tc), np.where(inside, s(tc, 1), 0.0), np.where(inside, s(tc, 2), 0.0)
 
     @classmethod
     def from_csv(cls, path: str | Path, srs_frame: bool = False) -> "PoseSeries":
@@ -286,7 +350,7 @@ def sample_leg_reference(hexapod: HexapodModel, trajectory: Trajectory, t: np.nd
     """Leg references at all sample times, checking the whole run against the stroke first.
 
     The same quantities as :func:`leg_reference` per sample, computed for all samples at once
-    with numpy (the trajectory's offsets are still evaluated sample by sample).
+    with numpy (the trajectory's offsets too, :func:`sample_offsets`).
 
     Raises:
         StrokeError: the first sample whose pose puts a leg outside the stroke (time, leg, length).
@@ -294,10 +358,7 @@ def sample_leg_reference(hexapod: HexapodModel, trajectory: Trajectory, t: np.nd
     from .analysis import batch_kinematics
 
     t = np.asarray(t, dtype=float)
-    n = t.size
-    P, Vd, Ad = np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
-    for k in range(n):
-        P[k], Vd[k], Ad[k] = trajectory.offset(float(t[k]))
+    P, Vd, Ad = sample_offsets(trajectory, t)
     g = hexapod.geometry
     omega, alpha = euler_angular_motion(P[:, 3:], Vd[:, 3:], Ad[:, 3:])
     kin = batch_kinematics(hexapod, P)

@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 import hexkit as hk
 from hexkit.kinematics import rotation_to_euler
 from hexkit.trajectories import (
-    Circle, FilteredStep, PoseSeries, Sine, leg_reference, platform_reference, sample_leg_reference,
+    Circle, FadeIn, FilteredStep, PoseSeries, Sine, leg_reference, platform_reference, sample_leg_reference,
 )
 
 TRAJECTORIES = [
@@ -108,3 +108,35 @@ def test_bad_trajectory_parameters():
         Sine("x", float("nan"))
     with pytest.raises(hk.ParameterError, match="dof"):
         Sine("surge")
+
+
+@pytest.mark.parametrize("traj", [
+    Circle(), Sine("roll", 0.05, 0.7, 0.3), FilteredStep("z", 0.1, 0.4, 1.5),
+    FadeIn(Circle(), 2.0), FadeIn(Sine("x", 0.1, 0.5), 0.5),
+], ids=["circle", "sine", "filtered-step", "fade-in-circle", "fade-in-sine"])
+def test_vectorised_offsets_equal_the_per_sample_ones(traj):
+    """Each trajectory's ``offsets(t)`` (what a run's reference uses) against its scalar
+    ``offset(t)`` sample by sample (written separately, with math instead of numpy), over times
+    that cross a step, a fade-in's end and t < 0."""
+    from hexkit.trajectories import sample_offsets
+
+    t = np.linspace(-0.3, 3.0, 331)
+    P, V, A = sample_offsets(traj, t)
+    for k in range(t.size):
+        p, v, a = traj.offset(float(t[k]))
+        np.testing.assert_allclose(P[k], p, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(V[k], v, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(A[k], a, rtol=1e-13, atol=1e-14)
+
+
+def test_pose_series_offsets_hold_outside_the_span():
+    t = np.linspace(0.0, 1.0, 11)
+    traj = PoseSeries(t, np.column_stack([np.sin(t)] * 6))
+    from hexkit.trajectories import sample_offsets
+
+    tq = np.array([-0.5, 0.25, 0.5, 1.5])
+    P, V, A = sample_offsets(traj, tq)
+    for k in range(tq.size):
+        p, v, a = traj.offset(float(tq[k]))
+        np.testing.assert_allclose([P[k], V[k], A[k]], [p, v, a], rtol=1e-14, atol=1e-15)
+    assert not V[0].any() and not A[-1].any()  # held constant outside [t0, t1]
