@@ -183,8 +183,8 @@ _ANNOUNCED: set[str] = set()
 
 def _announce_compilation(what: str = "plant") -> None:
     """Say so on stderr, once per process and kernel, when a compiled kernel is not in numba's
-    cache yet (the first run on a machine compiles it: the plant about 10-20 s, the closed loop
-    about 30-60 s). numba caches next to the package (``hexkit/__pycache__``) or, for a
+    cache yet (the first run on a machine compiles it: the plant about 15 s, the closed loop
+    about 30 s). numba caches next to the package (``hexkit/__pycache__``) or, for a
     read-only install, in its user-wide cache (``NUMBA_CACHE_DIR`` if set, else the platform's
     user cache directory, e.g. ``~/.cache/numba``).
 
