@@ -47,6 +47,17 @@ class RunRecorder:
         a["closure_residual"][i] = sample.residual
         self.n += 1
 
+    def add_rows(self, run: SimResult) -> None:
+        """Record every row of a run (a chunk the compiled loop ran; rows as :meth:`add`'s)."""
+        m = run.steps
+        i = (self.n + np.arange(m)) % self.capacity
+        a = self._a
+        for key in ("t", "L", "Ldot", "L_ref", "Ldot_ref", "F", "platform_position", "platform_quat_xyzw",
+                    "platform_velocity", "platform_omega", "closure_residual"):
+            a[key][i] = getattr(run, key)
+        a["F_cmd"][i] = run.F if run.F_cmd is None else run.F_cmd
+        self.n += m
+
     def result(self, scenario: str, dt: float, meta: dict, diverged: bool = False, message: str = "",
                with_commands: bool = False) -> SimResult:
         """The recorded rows, oldest first, as a SimResult (``F_cmd`` only ``with_commands``)."""

@@ -37,6 +37,7 @@ rates and the reference acceleration, so the switch does not kick the loop.
 from __future__ import annotations
 
 import dataclasses
+import math
 import threading
 import time
 from typing import Callable
@@ -49,8 +50,8 @@ from ..errors import DivergenceError, UnknownOptionError
 from ..kinematics import Pose, inverse_kinematics
 from ..model import HexapodModel
 from ..scenarios import Scenario, get_scenario
-from ..simulation import SimResult, Simulation
-from ..trajectories import leg_reference
+from ..simulation import Sample, SimResult, Simulation
+from ..trajectories import leg_reference, platform_reference
 from .presets import SCENARIO_TRAJECTORY, describe_sensor, has_noise
 from .recorder import RunRecorder
 from .state import History, RateWindow, RunnerSettings, Snapshot, resolve_settings, scenario_for, validate_changes
@@ -223,7 +224,8 @@ class SimulationRunner:
                         target = self._sim.t + self.publish_period * self._settings.speed
                     deadline = now + self.publish_period
                     while self._running and self._sim.t < target and self._clock() < deadline:
-                        if not self._step():
+                        n = int(math.ceil((target - self._sim.t) / self._sim.dt - 1e-9))
+                        if not self._steps(max(1, min(n, self._chunk))):
                             break
                         # Hand the GIL over between steps: otherwise the display and viser's
                         # threads wait up to the 5 ms switch interval for each of their many
@@ -240,17 +242,62 @@ class SimulationRunner:
                 self._wake.wait(min(ahead, self.publish_period))
             self._wake.clear()
 
+    def _steps(self, n: int) -> bool:
+        """Take ``n`` samples: in one call of the compiled loop when the simulation allows it (a
+        call costs about what 2-3 Python steps cost, the samples in it 30-70 us each), else one
+        :meth:`_step` at a time. Records them as :meth:`_step` does."""
+        from ..engine import unsupported
+
+        sim = self._sim
+        if n < 4 or sim.engine == "python" or unsupported(sim) is not None:
+            for _ in range(n):
+                if not self._step():
+                    return False
+            return True
+        try:
+            res = sim.run(n * sim.dt)
+        except Exception as exc:  # e.g. the reference leaves the stroke: the run stops as in _step
+            return self._failed(exc)
+        m = res.steps
+        if m:
+            self._recorder.add_rows(res)
+            self._max_residual = max(self._max_residual, float(res.closure_residual.max()))
+            k = np.rint(res.t / sim.dt).astype(np.int64)
+            with self._lock:
+                for j in np.flatnonzero((k + 1) % self._decimation == 0):
+                    self._history.add(res.t[j], res.L_ref[j] - res.L[j], res.F[j])
+            self._last_sample = self._sample(res, m - 1)
+        if res.diverged:
+            self._running, self._diverged, self._dirty = False, res.message, True
+            self._emit("diverged", res.message)
+            return False
+        return True
+
+    def _sample(self, res: SimResult, j: int) -> Sample:
+        """Row ``j`` of a run as the :class:`hexkit.simulation.Sample` :meth:`_step` keeps."""
+        x = np.concatenate([res.platform_position[j], res.platform_quat_xyzw[j], res.platform_velocity[j],
+                            res.platform_omega[j]])
+        pose, twist = state_to_pose_twist(x)
+        ref_pose = platform_reference(self.hexapod, self._sim.trajectory, float(res.t[j]))[0]
+        F_cmd = None if res.F_cmd is None else res.F_cmd[j]
+        return Sample(float(res.t[j]), res.L[j], res.Ldot[j], res.L_ref[j], res.Ldot_ref[j], res.F[j], pose, twist,
+                      ref_pose, float(res.closure_residual[j]), F_cmd)
+
+    def _failed(self, exc: Exception) -> bool:
+        """Stop the run on ``exc`` (the thread and the state stay)."""
+        msg = str(exc) if isinstance(exc, DivergenceError) else f"{type(exc).__name__}: {exc}"
+        self._running, self._diverged, self._dirty = False, msg, True
+        if np.all(np.isfinite(self._sim.x)):
+            self._last_sample = None  # show the state that stopped the run, as the message does
+        self._emit("diverged", msg)
+        return False
+
     def _step(self) -> bool:
         x = self._sim.x  # replaced, not mutated, by step()
         try:
             s = self._sim.step()
         except Exception as exc:  # the run stops, the thread and the state stay
-            msg = str(exc) if isinstance(exc, DivergenceError) else f"{type(exc).__name__}: {exc}"
-            self._running, self._diverged, self._dirty = False, msg, True
-            if np.all(np.isfinite(self._sim.x)):
-                self._last_sample = None  # show the state that stopped the run, as the message does
-            self._emit("diverged", msg)
-            return False
+            return self._failed(exc)
         self._last_sample = s
         self._recorder.add(s, x)
         self._max_residual = max(self._max_residual, s.residual)
@@ -279,6 +326,7 @@ class SimulationRunner:
     def _build(self, sc: Scenario) -> Simulation:
         sim = sc.simulation(self.hexapod)
         self._decimation = max(1, round(1.0 / (sim.dt * self._history_hz)))
+        self._chunk = max(1, int(round(self.publish_period / sim.dt)))  # samples per compiled call at most
         return sim
 
     def recording(self) -> SimResult:
