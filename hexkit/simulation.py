@@ -305,6 +305,17 @@ class Simulation:
         log["closure_residual"][i] = self.hexapod.closure_residuals(self.plant.workspace, q).max()
         return 1
 
+    def run_meta(self, **extra) -> dict:
+        """The ``meta`` of a run of this simulation (:attr:`SimResult.meta`): the simulation's
+        own plus controller, rate, hexkit version, URDF (and plant sub-steps), then ``extra``."""
+        from ._version import __version__
+
+        meta = dict(self.meta, controller=self.controller.name, rate_hz=1.0 / self.dt, hexkit_version=__version__,
+                    urdf=str(self.hexapod.urdf_path))
+        if self.substeps != 1:
+            meta["plant_substeps"] = self.substeps
+        return {**meta, **extra}
+
     def _step_all(self, ref, times, log: dict, n: int, bar) -> tuple[int, str]:
         """The Python loop of :meth:`run`: :meth:`step` per sample, logged; returns (samples
         logged, divergence message or "")."""
@@ -358,28 +369,19 @@ class Simulation:
             from tqdm import tqdm
 
             bar = tqdm(total=n, desc=self.name, unit="step", leave=False, mininterval=0.5, disable=None)
-        diverged, message, done = False, "", 0
         compiled = self._compiled_loop()
         start = time.perf_counter()
         if compiled is not None:
             done, message = compiled.run(ref, log, n, bar)
-            diverged = bool(message)
-            if diverged and done < n:
+            if message and done < n:
                 done += self._log_final_row(log, done, self.x, ref, times[done])
         else:
             done, message = self._step_all(ref, times, log, n, bar)
-            diverged = bool(message)
+        diverged = bool(message)
         wall = time.perf_counter() - start
         if bar is not None:
             bar.close()
-        from ._version import __version__
-
-        meta = dict(self.meta, controller=self.controller.name,
-                    rate_hz=1.0 / self.dt, hexkit_version=__version__, urdf=str(self.hexapod.urdf_path))
-        if self.substeps != 1:
-            meta["plant_substeps"] = self.substeps
-        meta["plant"] = self.plant_name
-        meta["engine"] = "python" if compiled is None else "compiled"
+        meta = self.run_meta(plant=self.plant_name, engine="python" if compiled is None else "compiled")
         F_cmd = None if self.actuator_params is None else log["F_cmd"][:done]
         saturation = {"force_limit_N": None if self.force_limit is None else float(self.force_limit.min()),
                       "force_saturated_samples": self.n_force_saturated,

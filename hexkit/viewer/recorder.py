@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..simulation import SimResult
+from ..simulation import Sample, SimResult
 
-__all__ = ["RunRecorder"]
+__all__ = ["RunRecorder", "sample_of"]
 
 _SHAPES = {"t": (), "L": (6,), "Ldot": (6,), "L_ref": (6,), "Ldot_ref": (6,), "F": (6,),
            "platform_position": (3,), "platform_quat_xyzw": (4,), "platform_velocity": (3,),
@@ -67,3 +67,19 @@ class RunRecorder:
         F_cmd = rows.pop("F_cmd")
         return SimResult(scenario, dt, **rows, diverged=diverged, message=message, meta=meta,
                          F_cmd=F_cmd if with_commands else None)
+
+
+def sample_of(run: SimResult, j: int, hexapod, trajectory) -> Sample:
+    """Row ``j`` of a run as the :class:`hexkit.simulation.Sample` a step returns (pose and
+    twist from the logged state, the reference pose from ``trajectory``)."""
+    from ..dynamics import state_to_pose_twist
+    from ..trajectories import platform_reference
+
+    x = np.concatenate([run.platform_position[j], run.platform_quat_xyzw[j], run.platform_velocity[j],
+                        run.platform_omega[j]])
+    pose, twist = state_to_pose_twist(x)
+    ref_pose = platform_reference(hexapod, trajectory, float(run.t[j]))[0]
+    F_cmd = None if run.F_cmd is None else run.F_cmd[j]
+    return Sample(float(run.t[j]), run.L[j], run.Ldot[j], run.L_ref[j], run.Ldot_ref[j], run.F[j], pose, twist,
+                  ref_pose, float(run.closure_residual[j]), F_cmd)
+

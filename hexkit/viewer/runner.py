@@ -3,7 +3,8 @@ background thread at (up to) real time, with lock-protected settings and snapsho
 
 Timing: the simulation advances in fixed steps of ``sim.dt``; simulation time never depends on
 wall time. The thread aims at ``sim time = speed * wall time`` from the last (re-)anchoring and
-steps in chunks of at most one publishing period (1/60 s of wall time), then publishes a
+steps in chunks of at most one publishing period (1/60 s of wall time; one call of the compiled
+loop, :meth:`hexkit.simulation.Simulation.run`, where it applies), then publishes a
 :class:`Snapshot` (at twice the display rate, so that every display frame finds a fresh one).
 When it falls behind by more than ``max_lag`` [s] of simulation time it drops the debt
 (re-anchors) instead of racing to catch up, so a slow machine runs slower than real time and
@@ -15,12 +16,10 @@ the runner applies the latest value of each at the next chunk boundary, so dragg
 builds at most one controller per chunk.
 
 One source of truth: the run is always ``scenario.simulation(hexapod)`` of
-:attr:`SimulationRunner.scenario`, the named :class:`hexkit.scenarios.Scenario` with the GUI's
-changes applied by ``Scenario.replace`` (mass scale, trajectory, sensor noise), so a scenario
-runs here with the controller, sensor, actuator and mass ``hexkit simulate`` gives it. A mass
-change mid-run swaps in the controller of such a rebuilt simulation; a noise toggle its sensor.
-Every applied change sends ``("applied", text)`` to the listeners, text naming the scenario, the
-controller (``Simulation.controller.name``) and the sensor.
+:attr:`SimulationRunner.scenario`, the named Scenario with the GUI's changes applied by
+``Scenario.replace`` (mass scale, trajectory, sensor noise): the controller, sensor, actuator and
+mass ``hexkit simulate`` gives it. A mass change mid-run swaps in the controller of such a
+rebuilt simulation, a noise toggle its sensor; each sends ``("applied", describe())``.
 
 Divergence (:class:`hexkit.errors.DivergenceError`, any other error a step raises, such as a
 singular matrix in a controller) pauses the run and keeps the state it stopped at; the snapshot
@@ -29,9 +28,8 @@ shows that state (so the readouts quote the error the message quotes); listeners
 at once. A change that cannot be applied (for instance a trajectory that leaves the stroke)
 keeps the current run and sends ``("error", message)``.
 
-Sensor-noise toggle: the running Simulation keeps its state; it gets a new
-:class:`hexkit.sensors.LegSensor` whose history is seeded from the current true leg lengths and
-rates and the reference acceleration, so the switch does not kick the loop.
+A noise toggle keeps the state and seeds the new sensor from the current leg motion
+(:meth:`hexkit.simulation.Simulation.set_sensor`), so the switch does not kick the loop.
 """
 
 from __future__ import annotations
@@ -44,17 +42,15 @@ from typing import Callable
 
 import numpy as np
 
-from ..dynamics import state_to_pose_twist
-from ..effectiveness import conditioning
+from ..engine import unsupported
 from ..errors import DivergenceError, UnknownOptionError
-from ..kinematics import Pose, inverse_kinematics
 from ..model import HexapodModel
 from ..scenarios import Scenario, get_scenario
-from ..simulation import Sample, SimResult, Simulation
-from ..trajectories import leg_reference, platform_reference
+from ..simulation import SimResult, Simulation
 from .presets import SCENARIO_TRAJECTORY, describe_sensor, has_noise
-from .recorder import RunRecorder
-from .state import History, RateWindow, RunnerSettings, Snapshot, resolve_settings, scenario_for, validate_changes
+from .recorder import RunRecorder, sample_of
+from .state import (History, RateWindow, RunnerSettings, Snapshot, resolve_settings, scenario_for, snapshot_of,
+                    validate_changes)
 
 __all__ = ["RunnerSettings", "SimulationRunner", "Snapshot"]
 
@@ -243,11 +239,8 @@ class SimulationRunner:
             self._wake.clear()
 
     def _steps(self, n: int) -> bool:
-        """Take ``n`` samples: in one call of the compiled loop when the simulation allows it (a
-        call costs about what 2-3 Python steps cost, the samples in it 30-70 us each), else one
-        :meth:`_step` at a time. Records them as :meth:`_step` does."""
-        from ..engine import unsupported
-
+        """``n`` samples, recorded as :meth:`_step` does: one compiled call (costs 2-3 Python
+        steps, then 30-70 us a sample) where the simulation allows it, else :meth:`_step`s."""
         sim = self._sim
         if n < 4 or sim.engine == "python" or unsupported(sim) is not None:
             for _ in range(n):
@@ -258,30 +251,19 @@ class SimulationRunner:
             res = sim.run(n * sim.dt)
         except Exception as exc:  # e.g. the reference leaves the stroke: the run stops as in _step
             return self._failed(exc)
-        m = res.steps
-        if m:
+        if (m := res.steps):
             self._recorder.add_rows(res)
             self._max_residual = max(self._max_residual, float(res.closure_residual.max()))
             k = np.rint(res.t / sim.dt).astype(np.int64)
             with self._lock:
                 for j in np.flatnonzero((k + 1) % self._decimation == 0):
                     self._history.add(res.t[j], res.L_ref[j] - res.L[j], res.F[j])
-            self._last_sample = self._sample(res, m - 1)
+            self._last_sample = sample_of(res, m - 1, self.hexapod, sim.trajectory)
         if res.diverged:
             self._running, self._diverged, self._dirty = False, res.message, True
             self._emit("diverged", res.message)
             return False
         return True
-
-    def _sample(self, res: SimResult, j: int) -> Sample:
-        """Row ``j`` of a run as the :class:`hexkit.simulation.Sample` :meth:`_step` keeps."""
-        x = np.concatenate([res.platform_position[j], res.platform_quat_xyzw[j], res.platform_velocity[j],
-                            res.platform_omega[j]])
-        pose, twist = state_to_pose_twist(x)
-        ref_pose = platform_reference(self.hexapod, self._sim.trajectory, float(res.t[j]))[0]
-        F_cmd = None if res.F_cmd is None else res.F_cmd[j]
-        return Sample(float(res.t[j]), res.L[j], res.Ldot[j], res.L_ref[j], res.Ldot_ref[j], res.F[j], pose, twist,
-                      ref_pose, float(res.closure_residual[j]), F_cmd)
 
     def _failed(self, exc: Exception) -> bool:
         """Stop the run on ``exc`` (the thread and the state stay)."""
@@ -333,15 +315,9 @@ class SimulationRunner:
         """The last ``record_seconds`` of the run since the last reset or scenario change, as
         ``Simulation.run`` would have logged them (meta: the scenario's, plus controller, rate,
         hexkit version, URDF and ``"source": "hexkit view"``)."""
-        from .._version import __version__
-
         with self._sim_lock:
             sim = self._sim
-            meta = dict(sim.meta, controller=sim.controller.name,
-                        rate_hz=1.0 / sim.dt, hexkit_version=__version__, urdf=str(self.hexapod.urdf_path),
-                        source="hexkit view")
-            if sim.substeps != 1:
-                meta["plant_substeps"] = sim.substeps
+            meta = sim.run_meta(source="hexkit view")
             return self._recorder.result(sim.name, sim.dt, meta, bool(self._diverged), self._diverged,
                                          with_commands=sim.actuator_params is not None)
 
@@ -412,28 +388,10 @@ class SimulationRunner:
 
     # ----- snapshots -----
     def _make_snapshot(self) -> Snapshot:
-        sim = self._sim
-        s = self._last_sample
-        if s is not None:
-            pose, ref_pose, L, L_ref, F, residual = s.pose, s.ref_pose, s.L, s.L_ref, s.F, s.residual
-            t = s.t
-        else:  # nothing stepped since the last reset: show the current state
-            pose, _ = state_to_pose_twist(sim.x)
-            L = inverse_kinematics(self.hexapod, pose, check_stroke=False).lengths
-            L_ref, _, _, ref_pose = leg_reference(self.hexapod, sim.trajectory, sim.t, check_stroke=False)
-            F, residual, t = sim.F, 0.0, sim.t
-        G = sim.controller.last_G
-        source = "controller G_n"
-        if G is None:
-            G, source = sim.plant.effectiveness(), "plant G"
-        rtf = self._rtf.add(self._clock(), sim.t) if self._running else float("nan")
-        return Snapshot(float(t), sim.k, self._generation, self._running, self._diverged,
-                        Pose(np.array(pose.position), np.array(pose.rotation)),
-                        Pose(np.array(ref_pose.position), np.array(ref_pose.rotation)),
-                        np.array(L), np.array(L_ref), np.array(F), float(residual), self._max_residual,
-                        conditioning(G).cond, source, rtf, self._settings,
-                        sim.controller.name,
-                        describe_sensor(sim.sensor_params))
+        rtf = self._rtf.add(self._clock(), self._sim.t) if self._running else float("nan")
+        return snapshot_of(self._sim, self.hexapod, self._last_sample, generation=self._generation,
+                           running=self._running, diverged=self._diverged, max_residual=self._max_residual,
+                           rtf=rtf, settings=self._settings)
 
     def _publish(self) -> None:
         snap = self._make_snapshot()

@@ -133,6 +133,33 @@ class Snapshot(NamedTuple):
         return float(np.max(np.abs(self.L_ref - self.L)))
 
 
+def snapshot_of(sim, hexapod, sample, *, generation: int, running: bool, diverged: str, max_residual: float,
+                rtf: float, settings: RunnerSettings) -> Snapshot:
+    """The :class:`Snapshot` of ``sim`` after ``sample`` (the last step's; None: nothing stepped
+    since the last reset, the current state is shown)."""
+    from ..dynamics import state_to_pose_twist
+    from ..effectiveness import conditioning
+    from ..kinematics import inverse_kinematics
+    from ..trajectories import leg_reference
+    from .presets import describe_sensor
+
+    if sample is not None:
+        pose, ref_pose, L, L_ref, F, residual, t = (sample.pose, sample.ref_pose, sample.L, sample.L_ref, sample.F,
+                                                    sample.residual, sample.t)
+    else:
+        pose, _ = state_to_pose_twist(sim.x)
+        L = inverse_kinematics(hexapod, pose, check_stroke=False).lengths
+        L_ref, _, _, ref_pose = leg_reference(hexapod, sim.trajectory, sim.t, check_stroke=False)
+        F, residual, t = sim.F, 0.0, sim.t
+    G, source = sim.controller.last_G, "controller G_n"
+    if G is None:
+        G, source = sim.plant.effectiveness(), "plant G"
+    return Snapshot(float(t), sim.k, generation, running, diverged, Pose(np.array(pose.position), np.array(pose.rotation)),
+                    Pose(np.array(ref_pose.position), np.array(ref_pose.rotation)), np.array(L), np.array(L_ref),
+                    np.array(F), float(residual), max_residual, conditioning(G).cond, source, rtf, settings,
+                    sim.controller.name, describe_sensor(sim.sensor_params))
+
+
 class History:
     """Fixed-size ring buffers of t [s], leg errors L_ref - L [m] and forces [N]."""
 
