@@ -269,7 +269,7 @@ def _drive(ci, cf, P, W, act, gl, x, Fn, applied, buf):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # other threads (the viewer's GUI, viser) run during a call
 def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor, ctrl, act, x, F, F_cmd,
              counts, logs, info, t0_index):
     """Run ``ref[0].shape[0]`` control samples from the state given; returns (status, samples
