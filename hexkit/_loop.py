@@ -35,10 +35,10 @@ from ._loop_parts import (CF_ACT_LIMIT, CF_ACT_RATE, CF_ACT_TAU, CF_CTRL_LIMIT, 
                           CI_CONTROLLER, CI_DELAY, CI_F0_DELAY, CI_F0_END, CI_F0_FILTER, CI_F0_MODEL, CI_F0_WINDOW,
                           CI_FEEDFORWARD, CI_FORCE_LIMIT, CI_G_MODEL, CI_G_SOURCE, CI_HYD_FF, CI_NOISE, CI_PID_FF,
                           CI_SAME_GEOMETRY, CI_SENSOR_FILTER, CI_SENSOR_TRUE, CI_SUBSTEPS, CI_VELOCITY_LIMIT, biquad, clip,
-                          coupled_rk4, derivative, gap, lag_at, lag_interval, platform_mass, rk4, tree,
+                          coupled_rk4, derivative, gap, lag_at, lag_interval, place, placed_gap, platform_mass, rk4, tree,
                           virtual_control, work)
 from ._packed import _unpack, effectiveness_of
-from ._reduced import _placements, _reduced_mass, closure_gap
+from ._reduced import _reduced_mass
 
 __all__ = ["run_loop"]
 
@@ -103,15 +103,16 @@ def _indi(ci, cf, N, Wn, W, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
             xp[:7] = x[:7]
         else:
             _pose_state(ref[3][i], ref[4][i], xp)
-        if src == 0 and ci[CI_SAME_GEOMETRY]:
+        reuse = src == 0 and ci[CI_SAME_GEOMETRY]
+        if reuse:
             T, Rm, pm = W[2], W[7], W[8]
         else:
             tree(N, Wn, xp)
             T, Rm, pm = Wn[2], Wn[7], Wn[8]
         nM = Wn[5]
         if ci[CI_G_MODEL] == 0:
-            if not (src == 0 and ci[CI_SAME_GEOMETRY]):
-                _placements(Wn[0], N[15], N[16], N[17], N[20], N[21], N[18], Rm, pm)
+            if not reuse:
+                place(N, Wn)
             _reduced_mass(N[15], N[16], N[17], N[19], N[22], N[23], N[24], Rm, pm, T, Wn[12], nM)
         else:
             R = np.empty((3, 3))
@@ -319,9 +320,9 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
                 Ldd[k] = ddq[act_v[k]]
         else:
             tree(P, W, x)
-            _placements(q, P[15], P[16], P[17], P[20], P[21], P[18], W[7], W[8])
+            place(P, W)
         if i > 0:  # the closure gap of the state the previous sample's step ended at, x
-            log_res[i - 1] = closure_gap(P[15], W[7], W[8], P[26], P[27], P[28], P[29])
+            log_res[i - 1] = placed_gap(P, W)
         finite, worst = True, 0.0
         for k in range(6):
             L[k] = q[act_q[k]]

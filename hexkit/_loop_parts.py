@@ -79,10 +79,22 @@ def tree(P, W, x):
 
 
 @njit(cache=True)
+def place(P, W):
+    """The joint placements of the tree configuration in W (after :func:`tree`) into W."""
+    _placements(W[0], P[15], P[16], P[17], P[20], P[21], P[18], W[7], W[8])
+
+
+@njit(cache=True)
 def gap(P, W, x):
     """Closure gap [m] of the kernel's tree configuration at state x."""
     tree(P, W, x)
-    _placements(W[0], P[15], P[16], P[17], P[20], P[21], P[18], W[7], W[8])
+    place(P, W)
+    return placed_gap(P, W)
+
+
+@njit(cache=True)
+def placed_gap(P, W):
+    """Closure gap [m] of the placements in W (after :func:`place`)."""
     return closure_gap(P[15], W[7], W[8], P[26], P[27], P[28], P[29])
 
 

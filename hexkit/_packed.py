@@ -90,22 +90,16 @@ def pack(layout, friction, table, closures) -> tuple[np.ndarray, np.ndarray]:
     return ints, floats
 
 
+# Entries of the _unpack tuple that are not geometry: friction, mass, lever, inertia.
+_INERTIA_AND_FRICTION = (14, 22, 23, 24)
+
+
 def same_geometry(a: tuple, b: tuple) -> bool:
     """Whether two packed models (ints, floats) have the same tree and geometry (joints,
     placements, axes, legs, closures, gravity) and differ at most in inertias and friction: the
     velocity map and joint placements of one then serve the other."""
-    (ia, fa), (ib, fb) = a, b
-    if ia.shape != ib.shape or not np.array_equal(np.delete(ia, 2), np.delete(ib, 2)):
-        return False
-    nj, nc = int(ia[0]), int(ia[1])
-
-    def geometry(ints, floats):
-        nf = int(ints[2])
-        o = 102 + nf  # after the layout and the friction
-        g = 3 * nj + 9 * nj + 3 * nj  # axis, Rp, pp
-        i = 13 * nj  # mass (1), lever (3) and inertia (9) per joint
-        return np.concatenate([floats[:102], floats[o:o + g], floats[o + g + i:o + g + i + 3 + 6 * nc]])
-    return bool(np.array_equal(geometry(ia, fa), geometry(ib, fb)))
+    A, B = _unpack(*a), _unpack(*b)
+    return all(np.array_equal(x, y) for n, (x, y) in enumerate(zip(A, B)) if n not in _INERTIA_AND_FRICTION)
 
 
 @njit(cache=True)

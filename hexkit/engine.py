@@ -21,15 +21,15 @@ import numpy as np
 
 from .actuators import GL_NODES, GL_WEIGHTS, HydraulicActuator, IdealActuator, IntervalForces, LagActuator
 from .controllers import IndiController, NdiController, PidController
+from .controllers.base import FEEDFORWARDS
 from .errors import ConvergenceError, DivergenceError, StrokeError
+from .nominal import G_SOURCES
 from .state import OMEGA, POSITION, QUATERNION, SIZE, VELOCITY
 
 __all__ = ["ENGINES", "SEGMENT", "CompiledLoop", "unsupported"]
 
 ENGINES = ("auto", "compiled", "python")
 SEGMENT = 1000  # samples per compiled call at most (progress updates)
-_FEEDFORWARD = {"acceleration": 0, "none": 1, "printed": 2}
-_G_SOURCE = {"state": 0, "setpoint": 1, "neutral": 2}
 
 
 def unsupported(sim) -> str | None:
@@ -78,8 +78,8 @@ class CompiledLoop:
         nominal = sim.plant
         if isinstance(c, IndiController):
             ci[L.CI_CONTROLLER] = 0
-            ci[L.CI_FEEDFORWARD] = _FEEDFORWARD[c.gains.feedforward]
-            ci[L.CI_G_SOURCE] = _G_SOURCE[c.g_source]
+            ci[L.CI_FEEDFORWARD] = FEEDFORWARDS.index(c.gains.feedforward)
+            ci[L.CI_G_SOURCE] = G_SOURCES.index(c.g_source)
             ci[L.CI_G_MODEL] = 0 if c.g_model == "full" else 1
             cf[L.CF_KP], cf[L.CF_KD] = c.gains.kp, c.gains.kd
             window = sorted(c._weights)
@@ -103,7 +103,7 @@ class CompiledLoop:
                 self.mp = np.concatenate([[mp.platform_mass], mp.platform_cog, np.ravel(mp.platform_inertia)])
         elif isinstance(c, NdiController):
             ci[L.CI_CONTROLLER] = 1
-            ci[L.CI_FEEDFORWARD] = _FEEDFORWARD[c.gains.feedforward]
+            ci[L.CI_FEEDFORWARD] = FEEDFORWARDS.index(c.gains.feedforward)
             cf[L.CF_KP], cf[L.CF_KD] = c.gains.kp, c.gains.kd
             nominal = c._plant
         else:

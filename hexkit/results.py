@@ -13,7 +13,7 @@ import numpy as np
 from .errors import HexkitError
 from .state import parts
 
-__all__ = ["SimResult", "log_state", "new_log", "saturation_notes"]
+__all__ = ["LOG_SHAPES", "SimResult", "log_state", "new_log", "saturation_notes"]
 
 _ARRAYS = ("t", "L", "Ldot", "L_ref", "Ldot_ref", "F", "platform_position", "platform_quat_xyzw",
            "platform_velocity", "platform_omega", "closure_residual")
@@ -156,6 +156,9 @@ _LOG_SHAPES = (("L", (6,)), ("Ldot", (6,)), ("L_ref", (6,)), ("Ldot_ref", (6,)),
                ("platform_position", (3,)), ("platform_quat_xyzw", (4,)), ("platform_velocity", (3,)),
                ("platform_omega", (3,)), ("closure_residual", ()), ("F_cmd", (6,)))
 _STATE_LOGS = ("platform_position", "platform_quat_xyzw", "platform_velocity", "platform_omega")
+
+
+LOG_SHAPES = dict(_LOG_SHAPES)  # field -> row shape of every logged array but ``t``
 
 
 def new_log(n: int) -> dict:

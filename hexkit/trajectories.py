@@ -230,20 +230,21 @@ class FadeIn:
         if u <= 0.0:
             z = np.zeros(6)
             return z, z.copy(), z.copy()
-        s = u**3 * (10 - 15 * u + 6 * u * u)
-        ds = 30 * u * u * (1 - u) ** 2 / T
-        dds = 60 * u * (1 - u) * (1 - 2 * u) / (T * T)
-        return s * p, ds * p + s * v, dds * p + 2 * ds * v + s * a
+        return _faded(u, T, p, v, a)
 
     def offsets(self, t: np.ndarray):
         """:meth:`offset` at the times ``t`` (n,), each (n, 6)."""
         p, v, a = sample_offsets(self.inner, t)
         T = self.duration
-        u = np.clip(t / T, 0.0, 1.0)[:, None]
-        s = u**3 * (10 - 15 * u + 6 * u * u)
-        ds = 30 * u * u * (1 - u) ** 2 / T
-        dds = 60 * u * (1 - u) * (1 - 2 * u) / (T * T)
-        return s * p, ds * p + s * v, dds * p + 2 * ds * v + s * a
+        return _faded(np.clip(t / T, 0.0, 1.0)[:, None], T, p, v, a)
+
+
+def _faded(u, T: float, p, v, a):
+    """(s p, (s p)', (s p)'') for the quintic smoothstep s(u), u = t / T (scalar or column)."""
+    s = u**3 * (10 - 15 * u + 6 * u * u)
+    ds = 30 * u * u * (1 - u) ** 2 / T
+    dds = 60 * u * (1 - u) * (1 - 2 * u) / (T * T)
+    return s * p, ds * p + s * v, dds * p + 2 * ds * v + s * a
 
 
 class PoseSeries:

@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..results import LOG_SHAPES
 from ..simulation import Sample, SimResult
 
 __all__ = ["RunRecorder", "sample_of"]
 
-_SHAPES = {"t": (), "L": (6,), "Ldot": (6,), "L_ref": (6,), "Ldot_ref": (6,), "F": (6,),
-           "platform_position": (3,), "platform_quat_xyzw": (4,), "platform_velocity": (3,),
-           "platform_omega": (3,), "closure_residual": (), "F_cmd": (6,)}
+_SHAPES = {"t": (), **LOG_SHAPES}  # the rows of a run (hexkit.results)
 
 
 class RunRecorder:
@@ -52,8 +51,7 @@ class RunRecorder:
         m = run.steps
         i = (self.n + np.arange(m)) % self.capacity
         a = self._a
-        for key in ("t", "L", "Ldot", "L_ref", "Ldot_ref", "F", "platform_position", "platform_quat_xyzw",
-                    "platform_velocity", "platform_omega", "closure_residual"):
+        for key in _SHAPES.keys() - {"F_cmd"}:
             a[key][i] = getattr(run, key)
         a["F_cmd"][i] = run.F if run.F_cmd is None else run.F_cmd
         self.n += m
