@@ -39,9 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     import hexkit as hk
-    from hexkit.analysis import conditioning_map, random_offsets, sample_workspace
-    from hexkit.kinematics import pose_from_offset
-    from hexkit.robustness import Nominal, margin_map
+    from hexkit.studies.workspace import conditioning_map, random_offsets, sample_workspace
+    from hexkit.model.kinematics import pose_from_offset
+    from hexkit.studies.robustness import Nominal, margin_map
 
     hexapod = hk.load()
     ranges = dict(x=(-0.4, 0.4), y=(-0.4, 0.4), z=(-0.3, 0.3), roll=(-0.2, 0.2), pitch=(-0.2, 0.2), yaw=(-0.3, 0.3))
@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     t_map = _best(batched, args.repeat)
     t_cond = _best(conditioning_only, args.repeat)
 
-    plant = hk.ConstrainedDynamics(hexapod)
+    plant = hk.model.ConstrainedDynamics(hexapod)
     ws = sample_workspace(hexapod, offsets)
     poses = [pose_from_offset(hexapod, o) for o in offsets[ws.reachable][:500]]
     t_pin = _best(lambda: [hk.effectiveness_pinocchio(plant, p) for p in poses], 3) / len(poses)

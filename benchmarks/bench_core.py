@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 import hexkit as hk
-from hexkit.kinematics import configuration, forward_kinematics, inverse_kinematics, pose_from_offset
+from hexkit.model.kinematics import configuration, forward_kinematics, inverse_kinematics, pose_from_offset
 
 
 def median_us(fn: Callable[[], object], repeat: int, budget: float) -> float:
@@ -40,14 +40,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     h = hk.load()
-    plant = hk.ConstrainedDynamics(h)
-    mp = hk.MassProperties.from_params(hk.SRSParams())
+    plant = hk.model.ConstrainedDynamics(h)
+    mp = hk.model.MassProperties.from_params(hk.SRSParams())
     pose = pose_from_offset(h, [0.1, -0.05, 0.08, 0.04, -0.03, 0.06])
     near = pose_from_offset(h, [0.101, -0.051, 0.081, 0.041, -0.031, 0.061])  # 1 ms at ~1 m/s
     twist = hk.Twist(np.array([0.3, -0.2, 0.1]), np.array([0.2, 0.1, -0.3]))
     forces = np.full(6, 8000.0)
     lengths = inverse_kinematics(h, pose).lengths
-    x = hk.state_from_pose(pose, twist)
+    x = hk.model.state_from_pose(pose, twist)
 
     q, v = configuration(h, pose, twist)
     tau = np.zeros(h.nv)
@@ -63,8 +63,8 @@ def main(argv: list[str] | None = None) -> int:
         ("ConstrainedDynamics.step (RK4)", lambda: plant.step(x, forces, 1e-3)),
         ("G: effectiveness_pinocchio", lambda: hk.effectiveness_pinocchio(plant, pose)),
         ("G: plant.effectiveness() alone", plant.effectiveness),
-        ("G: effectiveness_closed_form", lambda: hk.effectiveness_closed_form(h, mp, pose)),
-        ("G: effectiveness_platform_only", lambda: hk.effectiveness_platform_only(h, mp, pose)),
+        ("G: effectiveness_closed_form", lambda: hk.model.effectiveness_closed_form(h, mp, pose)),
+        ("G: effectiveness_platform_only", lambda: hk.model.effectiveness_platform_only(h, mp, pose)),
         ("inverse_kinematics", lambda: inverse_kinematics(h, pose)),
         ("configuration (pose + twist)", lambda: configuration(h, pose, twist)),
         (f"forward_kinematics from neutral ({fk_iters[0]} it)", lambda: forward_kinematics(h, lengths)),

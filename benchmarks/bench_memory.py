@@ -8,9 +8,9 @@ Printed, all measured in this run:
 
 - RSS growth over ``--calls`` calls of ``pinocchio.Quaternion(R)`` for a C-order and a
   Fortran-order 3x3 rotation (pin 4.1.0 leaks 80 B per call on the C-order one), and of
-  :func:`hexkit.kinematics.platform_state` (the library's call);
+  :func:`hexkit.model.kinematics.platform_state` (the library's call);
 - RSS after the first simulated minute and after ``--sim-seconds`` of a ``paper-nominal``
-  :class:`hexkit.simulation.Simulation` stepped in a loop (no log kept, so only a leak grows);
+  :class:`hexkit.sim.simulation.Simulation` stepped in a loop (no log kept, so only a leak grows);
 - RSS after 1 s and after ``--viewer-seconds`` of wall time of the viewer's
   :class:`hexkit.viewer.runner.SimulationRunner` in its thread at speed 1, with its
   real-time factor.
@@ -25,8 +25,8 @@ import numpy as np
 import pinocchio as pin
 
 import hexkit as hk
-from hexkit.kinematics import Pose, platform_state
-from hexkit.scenarios import get_scenario
+from hexkit.model.kinematics import Pose, platform_state
+from hexkit.sim.scenarios import get_scenario
 
 
 def rss_mb() -> float:

@@ -15,7 +15,7 @@ What it does, in one run:
    Pinocchio's placement * Rx(q1) * I * Ry(q2) when the second placement is the identity, as
    checked). ``--u1-mass M`` instead keeps a separate cross body of mass M (MuJoCo refuses a
    massless moving body) to show that merging does not change the answer.
-2. Maps a closed configuration from hexkit (``hexkit.kinematics.configuration``) to MuJoCo's
+2. Maps a closed configuration from hexkit (``hexkit.model.kinematics.configuration``) to MuJoCo's
    qpos/qvel and compares MuJoCo's leg accelerations (qacc at the slides after ``mj_forward``)
    with Pinocchio's constrained solve (``ConstrainedDynamics.accelerations``), for several
    solref/solimp settings; reports the connect gap at the state and after 1 s of a PD loop
@@ -47,7 +47,7 @@ import numpy as np
 import pinocchio as pin
 
 import hexkit as hk
-from hexkit.dynamics import ConstrainedDynamics, ReducedDynamics
+from hexkit.model.dynamics import ConstrainedDynamics, ReducedDynamics
 
 INSTALL_HINT = ("MuJoCo is not installed; this benchmark needs it: pip install 'hexkit[bench]' "
                 "(or pip install 'mujoco>=3').")
@@ -108,7 +108,7 @@ def build_mjcf(hexapod, solref: str = "0.002 1", solimp: str = "0.9999 0.9999 0.
         geoms: add visual geoms (no contacts, no mass) so the model can be looked at.
     """
     model = hexapod.model
-    q0, _ = hk.configuration(hexapod, hk.pose_from_offset(hexapod, np.zeros(6)))
+    q0, _ = hk.model.configuration(hexapod, hk.model.pose_from_offset(hexapod, np.zeros(6)))
     children = {j: [] for j in range(model.njoints)}
     for j in range(1, model.njoints):
         children[model.parents[j]].append(j)
@@ -241,7 +241,7 @@ class MjHexapod:
 
     def set_state(self, pose, twist) -> None:
         """qpos, qvel from hexkit's closed configuration at ``pose``, ``twist`` (base frame)."""
-        q, v = hk.configuration(self.hexapod, pose, twist, check_stroke=False)
+        q, v = hk.model.configuration(self.hexapod, pose, twist, check_stroke=False)
         d = self.d
         for iq, iv, aq, av in self.scalar:
             d.qpos[aq] = q[iq]
@@ -273,7 +273,7 @@ class MjHexapod:
 
 
 def test_state(hexapod):
-    pose = hk.pose_from_offset(hexapod, [0.15, -0.1, 0.08, 0.05, -0.04, 0.1])
+    pose = hk.model.pose_from_offset(hexapod, [0.15, -0.1, 0.08, 0.05, -0.04, 0.1])
     twist = hk.Twist(np.array([0.3, -0.2, 0.1]), np.array([0.1, 0.15, -0.2]))
     F = np.array([9e3, 1.1e4, 8e3, 1.2e4, 1e4, 7e3])
     return pose, twist, F
@@ -286,7 +286,7 @@ def rel(a, b) -> float:
 def gains(hexapod, bandwidth_hz: float = 8.0, zeta: float = 0.9):
     """Leg-space PD gains (6, 6) from the effectiveness at neutral and the static forces there."""
     cd = ConstrainedDynamics(hexapod)
-    pose = hk.pose_from_offset(hexapod, np.zeros(6))
+    pose = hk.model.pose_from_offset(hexapod, np.zeros(6))
     a0 = cd.accelerations(pose, hk.Twist(np.zeros(3), np.zeros(3)), np.zeros(6)).leg
     G = cd.effectiveness()
     Minv = np.linalg.inv(G)
@@ -295,7 +295,7 @@ def gains(hexapod, bandwidth_hz: float = 8.0, zeta: float = 0.9):
 
 
 def reference(hexapod, duration: float, dt: float = 1e-3):
-    from hexkit.trajectories import Circle, sample_leg_reference
+    from hexkit.motion.trajectories import Circle, sample_leg_reference
 
     t = np.arange(int(round(duration / dt)) + 1) * dt
     return sample_leg_reference(hexapod, Circle(), t)
@@ -306,7 +306,7 @@ def start_pose(hexapod, ref):
 
 
 def start_twist(hexapod):
-    from hexkit.trajectories import Circle, platform_reference
+    from hexkit.motion.trajectories import Circle, platform_reference
 
     return platform_reference(hexapod, Circle(), 0.0)[1]
 
@@ -325,7 +325,7 @@ def mj_pd_run(mh: MjHexapod, ref, n: int, Kp, Kd, Minv, Fs) -> None:
 def hk_pd_run(hexapod, ref, n: int, Kp, Kd, Minv, Fs, plant=None):
     """The same PD loop on hexkit's (frictionless) kernel plant; returns the leg lengths (n+1, 6)."""
     p = plant or ReducedDynamics(hexapod)
-    x = hk.state_from_pose(start_pose(hexapod, ref), start_twist(hexapod))
+    x = hk.model.state_from_pose(start_pose(hexapod, ref), start_twist(hexapod))
     out = np.empty((n + 1, 6))
     for k in range(n):
         L, Ld = p.leg_state(x)
@@ -401,7 +401,7 @@ def timings(hexapod, duration: float = 10.0) -> dict:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from bench_simulation import _best, bare_calls, plant_steps
 
-    from hexkit.scenarios import get_scenario
+    from hexkit.sim.scenarios import get_scenario
 
     n_ctrl = int(round(duration * 1000))
     sc = get_scenario("paper-nominal")

@@ -1,7 +1,7 @@
 """Closed-loop simulation cost: run on demand, ``python benchmarks/bench_simulation.py``.
 
 Prints, in one run (times per 1 kHz control step, best of 3):
-- the closed loop of ``paper-nominal``: the compiled loop (:mod:`hexkit.engine`), the Python
+- the closed loop of ``paper-nominal``: the compiled loop (:mod:`hexkit.sim.engine`), the Python
   loop on the kernel plant and the Python loop on the Pinocchio plant, with real-time factors;
 - one RK4 plant step alone on each plant, and four bare ``pin.constraintDynamics`` calls at a
   fixed state (what one Pinocchio RK4 step cannot go below), with the ratios;
@@ -19,14 +19,14 @@ import numpy as np
 import pinocchio as pin
 
 import hexkit as hk
-from hexkit.controllers.base import ReferenceSample
-from hexkit.scenarios import get_scenario
-from hexkit.sensors import Measurement
+from hexkit.control.protocol import ReferenceSample
+from hexkit.sim.scenarios import get_scenario
+from hexkit.devices.sensors import Measurement
 
 
 def bare_calls(hexapod, n: int) -> float:
-    pose = hk.pose_from_offset(hexapod, [0.3, 0.2, 0.0, 0.0, 0.0, 0.0])
-    q, v = hk.configuration(hexapod, pose, hk.Twist(np.array([0.1, 0.3, 0.0]), np.zeros(3)))
+    pose = hk.model.pose_from_offset(hexapod, [0.3, 0.2, 0.0, 0.0, 0.0, 0.0])
+    q, v = hk.model.configuration(hexapod, pose, hk.Twist(np.array([0.1, 0.3, 0.0]), np.zeros(3)))
     tau = np.zeros(hexapod.nv)
     ws = hexapod.create_data()
     t0 = time.perf_counter()
@@ -64,11 +64,11 @@ def _best(fn, repeat: int = 3) -> float:
 
 
 def plant_steps(hexapod, plant: str, n: int) -> float:
-    from hexkit.dynamics import make_plant
+    from hexkit.model.dynamics import make_plant
 
     p = make_plant(hexapod, get_scenario("paper-nominal").friction, plant)
-    pose = hk.pose_from_offset(hexapod, [0.3, 0.2, 0.0, 0.0, 0.0, 0.0])
-    x = hk.state_from_pose(pose, hk.Twist(np.array([0.1, 0.3, 0.0]), np.zeros(3)))
+    pose = hk.model.pose_from_offset(hexapod, [0.3, 0.2, 0.0, 0.0, 0.0, 0.0])
+    x = hk.model.state_from_pose(pose, hk.Twist(np.array([0.1, 0.3, 0.0]), np.zeros(3)))
     F = np.full(6, 6e3)
     p.step(x, F, 1e-3)
 

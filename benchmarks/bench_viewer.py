@@ -29,8 +29,8 @@ import time
 import numpy as np
 
 import hexkit as hk
-from hexkit.kinematics import pose_from_offset
-from hexkit.scenarios import get_scenario
+from hexkit.model.kinematics import pose_from_offset
+from hexkit.sim.scenarios import get_scenario
 
 from hexkit.viewer.headless import browser_problems, launch, open_viewer_page
 

@@ -6,7 +6,7 @@ from the constrained Pinocchio model next to the platform-only G_s of Eq. 24, an
 convergence margin rho(I - G G_s^-1) of the simplified controller at each height.
 
 Features: hexkit.load, pose_from_offset, inverse_kinematics (stroke check), the three G routes,
-conditioning, a hexkit.robustness-style margin computed by hand.
+conditioning, a hexkit.studies.robustness-style margin computed by hand.
 """
 
 from __future__ import annotations
@@ -23,18 +23,18 @@ def main(points: int = 9) -> list[tuple[float, float, float, float]]:
     print(f"cond(G) and the INDI margin at {points} heights from -0.6 m to +0.6 m about neutral")
     print("loading the SRS model ...", flush=True)
     hexapod = hk.load()
-    plant = hk.ConstrainedDynamics(hexapod)
+    plant = hk.model.ConstrainedDynamics(hexapod)
     rows = []
     print(f"{'heave [m]':>10} {'cond(G)':>9} {'cond(G_s)':>10} {'rho(I - G G_s^-1)':>18}", flush=True)
     for z in np.linspace(-0.6, 0.6, points):
-        pose = hk.pose_from_offset(hexapod, [0, 0, z, 0, 0, 0])
+        pose = hk.model.pose_from_offset(hexapod, [0, 0, z, 0, 0, 0])
         try:
             hk.inverse_kinematics(hexapod, pose)
         except hk.StrokeError as exc:
             print(f"{z:>10.3f}  unreachable: {exc}", flush=True)
             continue
         G = hk.effectiveness_pinocchio(plant, pose)
-        Gs = hk.effectiveness_platform_only(hexapod, None, pose)
+        Gs = hk.model.effectiveness_platform_only(hexapod, None, pose)
         rho = float(np.max(np.abs(np.linalg.eigvals(np.eye(6) - G @ np.linalg.inv(Gs)))))
         row = (float(z), hk.conditioning(G).cond, hk.conditioning(Gs).cond, rho)
         rows.append(row)

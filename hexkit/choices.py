@@ -1,9 +1,9 @@
 """Names of simulation options, kept apart from the heavy modules that implement them.
 
-The frozen parameter types (:class:`hexkit.scenarios.Scenario`, the trajectories) check their
-fields against these when they are built, which happens on ``import hexkit.scenarios``; keeping the names here lets
+The frozen parameter types (:class:`hexkit.sim.scenarios.Scenario`, the trajectories) check their
+fields against these when they are built, which happens on ``import hexkit.sim.scenarios``; keeping the names here lets
 ``hexkit scenarios`` list the presets without loading Pinocchio or numba.
-:mod:`hexkit.dynamics` and :mod:`hexkit.simulation` re-export them.
+:mod:`hexkit.model.dynamics` and :mod:`hexkit.sim.simulation` re-export them.
 """
 
 from __future__ import annotations
@@ -12,12 +12,12 @@ __all__ = ["DOFS", "PLANTS", "STARTS"]
 
 DOFS = ("x", "y", "z", "roll", "pitch", "yaw")
 """The platform's degrees of freedom, in the order of every offset vector [m, m, m, rad, rad, rad]
-(:mod:`hexkit.analysis` and :mod:`hexkit.trajectories` re-export it)."""
+(:mod:`hexkit.studies.workspace` and :mod:`hexkit.motion.trajectories` re-export it)."""
 
 PLANTS = ("kernel", "pinocchio")
-"""Plants of :func:`hexkit.dynamics.make_plant`: the compiled reduced-coordinate kernel,
+"""Plants of :func:`hexkit.model.dynamics.make_plant`: the compiled reduced-coordinate kernel,
 cross-checked against Pinocchio, or ``pin.constraintDynamics`` itself."""
 
 STARTS = ("reference", "rest")
-"""Starts of :class:`hexkit.simulation.Simulation`: on the reference with the true trim force, or
+"""Starts of :class:`hexkit.sim.simulation.Simulation`: on the reference with the true trim force, or
 at rest at its first pose (see that module's docstring)."""

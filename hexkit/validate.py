@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors import ParameterError
 
-__all__ = ["LIMITS", "MAX_POSES", "MAX_STEPS", "check_steps", "finite_array", "integer", "limited", "name", "number", "pose_defect", "rotation", "vector"]
+__all__ = ["LIMITS", "MAX_POSES", "MAX_STEPS", "check_steps", "finite_array", "integer", "limited", "name", "number", "rotation", "vector"]
 
 MAX_STEPS = 1_000_000
 MAX_POSES = 2_000_000
@@ -177,35 +177,3 @@ def check_steps(duration: float, rate_hz: float, field: str = "duration") -> int
                                     f"{MAX_STEPS:.0e} (about {0.7e-6 * MAX_STEPS:.1f} GB of log); shorten the run "
                                     "or lower the rate")
     return int(round(n))
-
-
-def _pose_defect(p, R):  # pragma: no cover - compiled as pose_defect
-    """max |R^T R - I| of a (3,) position and (3, 3) rotation (compiled: the 1 kHz path checks
-    every pose); -1 when the position is not finite, -2 for a reflection, inf for a non-finite R."""
-    if not math.isfinite(p[0] + p[1] + p[2]):
-        return -1.0
-    worst = 0.0
-    for i in range(3):
-        for j in range(3):
-            d = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j] - (1.0 if i == j else 0.0)
-            if not math.isfinite(d):
-                return math.inf
-            worst = max(worst, abs(d))
-    det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
-           + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
-    return -2.0 if det < 0 else worst
-
-
-def __getattr__(name: str):
-    # pose_defect is compiled on first request (PEP 562), so that the checks above, which the
-    # parameter types use, import without numba (`hexkit scenarios` stays light).
-    if name != "pose_defect":
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    try:
-        from numba import njit
-    except ImportError:  # pragma: no cover - numba is a declared dependency
-        kernel = _pose_defect
-    else:
-        kernel = njit(cache=True)(_pose_defect)
-    globals()["pose_defect"] = kernel
-    return kernel

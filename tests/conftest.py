@@ -1,7 +1,7 @@
 """Shared fixtures of the core test suite.
 
 Models are loaded once per test module (``scope="module"``); Pinocchio data is never shared
-between tests: each test makes its own :class:`hexkit.ConstrainedDynamics` or
+between tests: each test makes its own :class:`hexkit.model.ConstrainedDynamics` or
 ``hexapod.create_data()``.
 """
 
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import hexkit as hk
-from hexkit.kinematics import Pose, inverse_kinematics, pose_from_offset
-from hexkit.urdf import write_urdf
+from hexkit.model.kinematics import Pose, inverse_kinematics, pose_from_offset
+from hexkit.model.urdf import write_urdf
 
 # Offset ranges [x, y, z, roll, pitch, yaw] in [m, rad] of random SRS poses: beyond the stroke
 # in places, so rejection sampling against StrokeError exercises the whole workspace.

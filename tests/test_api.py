@@ -9,7 +9,8 @@ from packaging.version import Version
 
 import hexkit
 
-CORE_MODULES = ["params", "urdf", "model", "kinematics", "dynamics", "newton_euler", "effectiveness", "errors"]
+CORE_MODULES = ["model.params", "model.urdf", "model.loader", "model.kinematics", "model.dynamics", "model.newton_euler",
+                "model.effectiveness", "errors"]
 
 
 @pytest.mark.parametrize("name", hexkit.__all__)

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import hexkit as hk
-from hexkit.dynamics import ConstrainedDynamics
+from hexkit.model.dynamics import ConstrainedDynamics
 
 mujoco = pytest.importorskip("mujoco")
 

@@ -19,11 +19,11 @@ def _load(name: str):
 
 
 def test_conditioning_example_matches_the_analysis_module():
-    """Example 01's hand-computed margin at neutral equals hexkit.robustness's rho for the
+    """Example 01's hand-computed margin at neutral equals hexkit.studies.robustness's rho for the
     set-point platform-only G_n (a second implementation), and cond(G) grows with heave."""
     from hexkit import load
-    from hexkit.analysis import sample_workspace
-    from hexkit.robustness import Nominal, margin_map
+    from hexkit.studies.workspace import sample_workspace
+    from hexkit.studies.robustness import Nominal, margin_map
 
     rows = _load("01_conditioning_along_heave").main(points=5)
     z, cond, _, rho = np.array(rows).T
@@ -56,7 +56,7 @@ def test_sample_reference_csv_loads_and_runs():
     np.testing.assert_allclose(series.offset(data[100, 0])[0], data[100, 1:], atol=1e-12)  # a sample is a knot
     hexapod = hk.load()
     result = hk.get_scenario("paper-nominal").replace(trajectory=series).simulation(hexapod).run(0.3)
-    first = hk.inverse_kinematics(hexapod, hk.pose_from_offset(hexapod, data[0, 1:])).lengths
+    first = hk.inverse_kinematics(hexapod, hk.model.pose_from_offset(hexapod, data[0, 1:])).lengths
     np.testing.assert_allclose(result.L_ref[0], first, atol=1e-12)
     summary = result.summary()
     # Measured 3.98e-7 m (the ideal loop, deterministic); the bound allows 2.5x.

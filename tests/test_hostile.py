@@ -28,8 +28,8 @@ import hexkit as hk
 from hexkit import io as hio
 from hexkit.cli import main
 from hexkit.errors import HexkitError, ModelError, OutputError, ParameterError, ReferenceFileError, WriteError
-from hexkit.kinematics import Pose, checked_pose, inverse_kinematics, pose_from_offset
-from hexkit.reference_csv import read_pose_csv
+from hexkit.model.kinematics import Pose, checked_pose, inverse_kinematics, pose_from_offset
+from hexkit.motion.reference_csv import read_pose_csv
 from hexkit.validate import MAX_STEPS, check_steps, integer, number
 
 SIM = ["simulate", "--scenario", "paper-nominal", "--duration", "0.01", "--no-progress"]
@@ -162,7 +162,7 @@ def test_written_files_have_normal_permissions(tmp_path):
 @pytest.fixture(scope="module")
 def paper_rep():
     """One tiny paper reproduction (paper-nominal on both loops, 0.02 s, in-process)."""
-    from hexkit.paper import reproduce_paper
+    from hexkit.studies.paper import reproduce_paper
 
     return reproduce_paper(0.02, ["paper-nominal"], [], workers=0, progress=False)
 
@@ -170,13 +170,13 @@ def paper_rep():
 @pytest.fixture
 def fast_paper(monkeypatch, paper_rep):
     """hexkit paper with the cached runs and one-byte figures (the manifest logic is under test)."""
-    import hexkit.paper
-    import hexkit.plots
+    import hexkit.studies.paper
+    import hexkit.report.figures
 
-    monkeypatch.setattr(hexkit.paper, "reproduce_paper", lambda *a, **k: paper_rep)
-    monkeypatch.setattr(hexkit.paper, "_draw_all", lambda jobs, workers: [hexkit.paper._draw(j) for j in jobs])
+    monkeypatch.setattr(hexkit.studies.paper, "reproduce_paper", lambda *a, **k: paper_rep)
+    monkeypatch.setattr(hexkit.report.outputs, "_draw_all", lambda jobs, workers: [hexkit.report.outputs._draw(j) for j in jobs])
     for name in ("plot_comparison", "plot_leg_errors", "plot_leg_lengths", "plot_paper_summary", "plot_tracking"):
-        monkeypatch.setattr(hexkit.plots, name, lambda _r, path, *a, **k: hio.write_text(path, "png"))
+        monkeypatch.setattr(hexkit.report.figures, name, lambda _r, path, *a, **k: hio.write_text(path, "png"))
     return monkeypatch
 
 
@@ -199,7 +199,7 @@ def test_paper_manifest_is_last_and_stale_files_go(tmp_path, fast_paper, capsys)
 def test_interrupted_paper_leaves_no_manifest(tmp_path, fast_paper, capsys):
     """Ctrl-C after some files of a new run were written leaves no summary.json (of either run):
     a reader can tell the directory does not hold one complete run."""
-    import hexkit.plots
+    import hexkit.report.figures
 
     out = tmp_path / "p"
     assert main(["paper", "--outdir", str(out), "--no-progress"]) == 0
@@ -207,7 +207,7 @@ def test_interrupted_paper_leaves_no_manifest(tmp_path, fast_paper, capsys):
 
     def interrupt(*a, **k):
         raise KeyboardInterrupt
-    fast_paper.setattr(hexkit.plots, "plot_comparison", interrupt)
+    fast_paper.setattr(hexkit.report.figures, "plot_comparison", interrupt)
     assert main(["paper", "--outdir", str(out), "--no-progress"]) == 130
     assert not (out / "summary.json").exists() and _leftovers(out) == []
 
@@ -241,7 +241,7 @@ def test_full_stdout_exits_1_without_traceback(tmp_path):
         pytest.skip("no /dev/full")
     env = dict(os.environ, PYTHONPATH=str(Path(hk.__file__).parents[1]))
     with open("/dev/full", "w") as full:
-        p = subprocess.run([sys.executable, "-m", "hexkit.cli", "scenarios"], stdout=full, stderr=subprocess.PIPE,
+        p = subprocess.run([sys.executable, "-m", "hexkit", "scenarios"], stdout=full, stderr=subprocess.PIPE,
                            text=True, env=env, timeout=60)
     assert p.returncode == 1, p.stderr
     assert p.stderr.strip().count("\n") == 0 and "No space left" in p.stderr and "Traceback" not in p.stderr
@@ -272,7 +272,7 @@ def test_concurrent_writers_never_collide(tmp_path):
 def test_two_sweeps_on_one_store_compute_each_case_once(tmp_path):
     """Two concurrent sweeps on one store: every case is computed by exactly one of them and
     both report all cases."""
-    from hexkit.sweeps import run_sweep
+    from hexkit.studies.sweeps import run_sweep
 
     values = [400.0, 500.0, 600.0]
     results = {}
@@ -345,9 +345,9 @@ def test_number_returns_a_bounded_float_or_a_parameter_error(value):
 @pytest.mark.parametrize("value", [np.float32(0.25), np.float64(0.25), np.int64(2), np.int8(2), 2, 0.25])
 def test_numpy_scalars_are_numbers(value):
     """numpy scalars are accepted wherever a number is, and stored as float."""
-    assert isinstance(hk.Sine(amplitude=value).amplitude, float)
+    assert isinstance(hk.motion.Sine(amplitude=value).amplitude, float)
     assert isinstance(hk.LoopGains(bandwidth_hz=value).bandwidth_hz, float)
-    assert isinstance(hk.SensorParams(noise_std=value * 1e-6).noise_std, float)
+    assert isinstance(hk.devices.SensorParams(noise_std=value * 1e-6).noise_std, float)
     assert integer(np.int64(3), "n") == 3
 
 
@@ -444,7 +444,7 @@ def test_arbitrary_bytes_give_a_reference_error_or_data(tmp_path, blob):
 def test_bad_case_file_is_reported_moved_aside_and_recomputed(tmp_path, capsys):
     """A truncated case file is moved to <key>.json.bad-*, named in one warning line, and the case
     is computed again (exit 0)."""
-    from hexkit.sweeps import plan_sweep
+    from hexkit.studies.sweeps import plan_sweep
 
     argv = ["sweep", "--scenario", "paper-nominal", "--axis", "rate_hz", "--values", "500", "--duration", "0.02",
             "--workers", "0", "--out", str(tmp_path), "--no-progress"]
@@ -465,8 +465,8 @@ def test_bad_case_file_is_reported_moved_aside_and_recomputed(tmp_path, capsys):
 
 def test_stale_claim_of_a_dead_process_is_taken_over(tmp_path):
     """A claim left by a killed sweep (its pid no longer runs) does not block the case."""
-    from hexkit.sweep_store import ResultStore
-    from hexkit.sweeps import plan_sweep
+    from hexkit.studies.store import ResultStore
+    from hexkit.studies.sweeps import plan_sweep
 
     case = plan_sweep("paper-nominal", "rate_hz", [500.0], 0.02).cases[0]
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
@@ -508,7 +508,7 @@ def test_killed_sweep_leaves_no_orphaned_workers(tmp_path):
     """SIGKILL of a sweep while its two workers compute: every worker exits within 10 s."""
     psutil = pytest.importorskip("psutil")
     env = dict(os.environ, PYTHONPATH=str(Path(hk.__file__).parents[1]))
-    p = subprocess.Popen([sys.executable, "-m", "hexkit.cli", "sweep", "--scenario", "paper-nominal", "--axis",
+    p = subprocess.Popen([sys.executable, "-m", "hexkit", "sweep", "--scenario", "paper-nominal", "--axis",
                           "rate_hz", "--values", "500", "600", "--duration", "60", "--workers", "2",
                           "--out", str(tmp_path), "--no-progress"], env=env,
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -574,7 +574,7 @@ class _LosingExecutor:
         return fut
 
     def health(self):
-        from hexkit.sweeps import SchedulerLostError
+        from hexkit.studies.sweeps import SchedulerLostError
 
         if self.n >= 2:
             raise SchedulerLostError("lost the Dask scheduler at tcp://test:1 (client closed)")
@@ -586,7 +586,7 @@ class _LosingExecutor:
 def test_lost_scheduler_stops_the_sweep_and_keeps_the_store(tmp_path):
     """When the cluster goes away mid-sweep, run_sweep raises SchedulerLostError (exit code 1)
     instead of waiting forever or failing every case, and the finished case stays stored."""
-    from hexkit.sweeps import SchedulerLostError, run_sweep
+    from hexkit.studies.sweeps import SchedulerLostError, run_sweep
 
     with pytest.raises(SchedulerLostError, match="lost the Dask scheduler") as info:
         run_sweep("paper-nominal", "rate_hz", [500.0, 600.0], 0.02, out=tmp_path, executor=_LosingExecutor())
@@ -599,7 +599,7 @@ def test_lost_scheduler_stops_the_sweep_and_keeps_the_store(tmp_path):
 def test_dask_health_sees_a_closed_client_and_no_workers(monkeypatch):
     """_DaskExecutor.health: a closed client or a scheduler that cannot answer is 'lost'; no
     workers is tolerated for worker_timeout seconds, then 'lost' too."""
-    from hexkit.executors import SchedulerLostError, _DaskExecutor
+    from hexkit.studies.executors import SchedulerLostError, _DaskExecutor
 
     class Client:
         status, workers, answers = "running", {}, True
@@ -707,7 +707,7 @@ def test_bad_urdf_element_is_named(tmp_path, old, new, needles):
 def test_mesh_paths_stay_inside_their_root(tmp_path):
     """resolve_mesh: a relative mesh inside the URDF's directory and a package:// mesh resolve;
     a symlink pointing out of the directory does not."""
-    from hexkit.urdf_check import resolve_mesh
+    from hexkit.model.urdf_check import resolve_mesh
 
     urdf = tmp_path / "r.urdf"
     (tmp_path / "meshes").mkdir()
@@ -743,31 +743,31 @@ BAD_CALLS = {
     "IK position (2,)": lambda h, p: inverse_kinematics(h, Pose(np.zeros(2), p.rotation)),
     "IK NaN, no stroke check": lambda h, p: inverse_kinematics(h, Pose(p.position * np.nan, p.rotation), False),
     "IK not a pose": lambda h, p: inverse_kinematics(h, 3.0),
-    "configuration NaN": lambda h, p: hk.configuration(h, Pose(p.position * np.nan, p.rotation), check_stroke=False),
-    "configuration bad twist": lambda h, p: hk.configuration(h, p, (np.zeros(2), np.zeros(3))),
-    "G at NaN pose": lambda h, p: hk.effectiveness_closed_form(h, None, Pose(p.position * np.nan, p.rotation)),
+    "configuration NaN": lambda h, p: hk.model.configuration(h, Pose(p.position * np.nan, p.rotation), check_stroke=False),
+    "configuration bad twist": lambda h, p: hk.model.configuration(h, p, (np.zeros(2), np.zeros(3))),
+    "G at NaN pose": lambda h, p: hk.model.effectiveness_closed_form(h, None, Pose(p.position * np.nan, p.rotation)),
     "FK outside stroke": lambda h, p: hk.forward_kinematics(h, np.full(6, 10.0)),
     "FK 5 lengths": lambda h, p: hk.forward_kinematics(h, np.ones(5)),
     "FK tol text": lambda h, p: hk.forward_kinematics(h, inverse_kinematics(h, p).lengths, tol="small"),
-    "leg_jacobian None": lambda h, p: hk.leg_jacobian(None),
+    "leg_jacobian None": lambda h, p: hk.model.leg_jacobian(None),
     "conditioning 2x3": lambda h, p: hk.conditioning(np.zeros((2, 3))),
-    "plant at a bad pose": lambda h, p: hk.effectiveness_pinocchio(hk.ConstrainedDynamics(h), (np.zeros(2), np.eye(3))),
-    "SensorParams seed -1": lambda h, p: hk.SensorParams(seed=-1),
+    "plant at a bad pose": lambda h, p: hk.effectiveness_pinocchio(hk.model.ConstrainedDynamics(h), (np.zeros(2), np.eye(3))),
+    "SensorParams seed -1": lambda h, p: hk.devices.SensorParams(seed=-1),
     "Scenario rate 1e9": lambda h, p: hk.get_scenario("paper-nominal").replace(rate_hz=1e9),
     "conditioning NaN": lambda h, p: hk.conditioning(np.full((6, 6), np.nan)),
-    "state_from_pose bad": lambda h, p: hk.state_from_pose((np.zeros(2), np.eye(3))),
+    "state_from_pose bad": lambda h, p: hk.model.state_from_pose((np.zeros(2), np.eye(3))),
     "load gravity NaN": lambda h, p: hk.load(gravity=float("nan")),
     "load gravity text": lambda h, p: hk.load(gravity="9.81"),
     "load path int": lambda h, p: hk.load(123),
-    "Sine amplitude True": lambda h, p: hk.Sine(amplitude=True),
+    "Sine amplitude True": lambda h, p: hk.motion.Sine(amplitude=True),
     "Circle radius text": lambda h, p: hk.Circle(radius="0.5"),
     "PoseSeries text": lambda h, p: hk.PoseSeries(list("abcd"), np.zeros((4, 6))),
     "run_sweep values '100'": lambda h, p: hk.run_sweep("paper-nominal", "rate_hz", values="100", workers=0),
     "run_sweep values 100": lambda h, p: hk.run_sweep("paper-nominal", "rate_hz", values=100, workers=0),
-    "random_offsets seed -1": lambda h, p: hk.random_offsets(10, {"x": (0, 1)}, -1),
+    "random_offsets seed -1": lambda h, p: hk.studies.random_offsets(10, {"x": (0, 1)}, -1),
     "sample_workspace text": lambda h, p: hk.sample_workspace(h, "abc"),
     "LoopGains bandwidth 1e200": lambda h, p: hk.LoopGains(bandwidth_hz=1e200),
-    "ActuatorParams bandwidth 1e300": lambda h, p: hk.ActuatorParams(bandwidth_hz=1e300),
+    "ActuatorParams bandwidth 1e300": lambda h, p: hk.devices.ActuatorParams(bandwidth_hz=1e300),
     "Simulation.run '1'": lambda h, p: hk.get_scenario("paper-nominal").simulation(h).run("1"),
     "Simulation.run 1e5 s": lambda h, p: hk.get_scenario("paper-nominal").simulation(h).run(1e5),
     "generate_urdf text": lambda h, p: hk.generate_urdf("x"),

@@ -1,17 +1,17 @@
 """Joint-space INDI and computed torque for an arm, on the hexapod's controller interfaces.
 
-The controllers implement :class:`hexkit.controllers.base.Controller`: ``reset(torques)`` then
-``step(measurement, reference) -> torques`` with the hexapod's :class:`~hexkit.sensors.Measurement`
-and :class:`~hexkit.controllers.base.ReferenceSample`, whose six leg channels are here the n
+The controllers implement :class:`hexkit.control.protocol.Controller`: ``reset(torques)`` then
+``step(measurement, reference) -> torques`` with the hexapod's :class:`~hexkit.devices.sensors.Measurement`
+and :class:`~hexkit.control.protocol.ReferenceSample`, whose six leg channels are here the n
 joints (``L``, ``Ld``, ``Ldd``: joint values, rates, accelerations [rad or m, per s, per s^2];
 ``pose`` is None). The outer loop is the hexapod's, :meth:`LoopGains.virtual_control` (Eq. 17
-per joint), and the measurements come from the hexapod's :class:`~hexkit.sensors.LegSensor`
+per joint), and the measurements come from the hexapod's :class:`~hexkit.devices.sensors.LegSensor`
 run on n channels (:func:`joint_sensor`).
 
 INDI: tau = tau_0 + M_n(q) (nu - qdd_0). qdd_0 is the second difference of the sampled joint
 values, which for a zero-order-hold torque equals the mean of the accelerations produced by
 tau_{k-1-d} and tau_{k-2-d} (d: sensor delay); tau_0 is therefore their mean ("synchronised",
-as F_0 in :mod:`hexkit.controllers.indi`), or tau_{k-1} when not synchronised or with the true
+as F_0 in :mod:`hexkit.control.indi`), or tau_{k-1} when not synchronised or with the true
 acceleration. The baseline is computed torque, tau = M_n(q) nu + h_n(q, qd).
 """
 
@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..controllers.base import LoopGains, ReferenceSample
+from ..control.protocol import LoopGains, ReferenceSample
 from ..errors import ParameterError, UnknownOptionError
-from ..sensors import LegSensor, Measurement, SensorParams
+from ..devices.sensors import LegSensor, Measurement, SensorParams
 from ..validate import finite_array
 from .robots import mass_matrix
 

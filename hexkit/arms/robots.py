@@ -3,7 +3,7 @@
 example-robot-data >= 6 ships only the data files (no Python module): they are located from the
 installed distribution's file list (``importlib.metadata``), never from a hard-coded path.
 
-Mismatch convention (as :attr:`hexkit.scenarios.Scenario.mass_scale`): an ``inertia_scale`` is the
+Mismatch convention (as :attr:`hexkit.sim.scenarios.Scenario.mass_scale`): an ``inertia_scale`` is the
 controller's nominal inertia / the true one, applied to the whole spatial inertia (mass, first
 moment, rotational inertia) of the bodies chosen.
 """

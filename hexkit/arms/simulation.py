@@ -2,7 +2,7 @@
 
 The plant is the true model's articulated-body forward dynamics, one classical RK4 step per
 control period with the torque held (joint coordinates must be Euclidean: nq == nv, revolute or
-prismatic joints). The loop is the hexapod's (:class:`hexkit.simulation.Simulation`) in
+prismatic joints). The loop is the hexapod's (:class:`hexkit.sim.simulation.Simulation`) in
 miniature: start on the reference with the torque the true plant needs, sample the sensor,
 step the controller, integrate; stop, keeping the log, on a non-finite state or torque or a
 joint error above ``divergence_limit``.
@@ -16,9 +16,9 @@ from typing import Sequence
 
 import numpy as np
 
-from ..controllers.base import LoopGains
+from ..control.protocol import LoopGains
 from ..errors import ParameterError
-from ..sensors import SensorParams
+from ..devices.sensors import SensorParams
 from ..validate import limited, number
 from .control import JointSines, SerialComputedTorqueController, SerialIndiController, joint_sensor
 from .robots import add_payload, load_serial_robot, scale_inertias
@@ -96,7 +96,7 @@ def rk4_step(model, data, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: flo
 def simulate_serial(model, controller, reference: JointSines, duration: float, rate_hz: float = 1000.0,
                     sensor: SensorParams = SensorParams(), divergence_limit: float = 0.5,
                     name: str = "robot") -> SerialSimResult:
-    """Closed loop of ``controller`` (a :class:`hexkit.controllers.base.Controller` on joint
+    """Closed loop of ``controller`` (a :class:`hexkit.control.protocol.Controller` on joint
     channels) on the true ``model`` for ``duration`` [s] at ``rate_hz`` [Hz]; the run stops on
     a joint error above ``divergence_limit`` [rad] (see the module docstring)."""
     import pinocchio as pin

@@ -12,27 +12,14 @@ display thread, errors, the readiness marker), :mod:`.live` (:class:`LiveViewer`
 (:class:`ReplayViewer`), :mod:`.app` (options, :func:`serve`, :func:`main`), :mod:`.headless`
 (driving a viewer from headless Chromium: tests, benchmarks).
 
-Names are imported lazily so that ``import hexkit.viewer`` (and ``hexkit --help``) does not
+Layer 9 (beside :mod:`hexkit.cli`): may import every library layer, never the CLI. Names are
+imported lazily (:mod:`hexkit._lazy`) so that ``import hexkit.viewer`` (and ``hexkit --help``) does not
 import viser.
 """
 
-from __future__ import annotations
+from .._lazy import attach
 
-import importlib
-
-__all__ = [
-    "HexapodScene",
-    "LiveViewer",
-    "ReplayViewer",
-    "RunnerSettings",
-    "SimulationRunner",
-    "Snapshot",
-    "load_visuals",
-    "main",
-    "serve",
-]
-
-_WHERE = {
+__getattr__, __dir__, __all__ = attach(__name__, {
     "HexapodScene": "scene",
     "LiveViewer": "live",
     "ReplayViewer": "replay",
@@ -42,14 +29,4 @@ _WHERE = {
     "load_visuals": "visuals",
     "main": "app",
     "serve": "app",
-}
-
-
-def __getattr__(name: str):
-    if name in _WHERE:
-        return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(list(globals()) + __all__)
+})

@@ -91,8 +91,8 @@ def serve(args, ready: threading.Event | None = None, stop: threading.Event | No
     Raises:
         HexkitError: bad options, URDF or result file (nothing is served).
     """
-    from ..model import load
-    from ..scenarios import get_scenario
+    from ..model.loader import load
+    from ..sim.scenarios import get_scenario
     from .visuals import load_visuals
 
     _check_args(args)
@@ -100,7 +100,7 @@ def serve(args, ready: threading.Event | None = None, stop: threading.Event | No
     visuals = load_visuals(hexapod)
     result = None
     if args.replay:
-        from ..simulation import SimResult
+        from ..sim.simulation import SimResult
 
         from .replay import check_result
 

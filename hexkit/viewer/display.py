@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kinematics import Pose
+from ..model.kinematics import Pose
 from .inputs import CheckedNumber
 from .presets import SliderRange
 

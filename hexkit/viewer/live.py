@@ -6,8 +6,8 @@ thread reads its latest snapshot about 30 times a second and poses the scene (on
 callbacks (viser's thread pool) only queue requests to the runner. All browsers share one
 simulation and one GUI state; any of them may join or leave at any time.
 
-What runs is a :class:`hexkit.scenarios.Scenario` (see :mod:`hexkit.viewer.runner`): the
-Scenario dropdown lists :data:`hexkit.scenarios.SCENARIOS` as it is when the viewer starts,
+What runs is a :class:`hexkit.sim.scenarios.Scenario` (see :mod:`hexkit.viewer.runner`): the
+Scenario dropdown lists :data:`hexkit.sim.scenarios.SCENARIOS` as it is when the viewer starts,
 and the controller a scenario runs is shown (and printed on stdout) with the text of
 ``Simulation.controller.name``, the ``controller`` of ``hexkit simulate``'s meta. Number
 widgets go through :class:`hexkit.viewer.inputs.CheckedNumber`: what they show is what runs.
@@ -22,8 +22,8 @@ import time
 from pathlib import Path
 
 from ..errors import HexkitError
-from ..model import HexapodModel
-from ..scenarios import SCENARIOS, get_scenario
+from ..model.loader import HexapodModel
+from ..sim.scenarios import SCENARIOS, get_scenario
 from .inputs import CheckedNumber, ProgrammaticWrites
 from .panels import fmt, legs_markdown, notify_all, pose_markdown, readouts_markdown
 from .presets import TRAJECTORIES, mass_scale_range, speed_range

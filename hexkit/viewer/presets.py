@@ -1,7 +1,7 @@
 """The choices the viewer offers on top of a scenario: trajectories, slider ranges, the noisy
 sensor. The controller, sensor, actuator and mass always come from the chosen
-:class:`hexkit.scenarios.Scenario` (one source of truth with ``hexkit simulate``); the GUI only
-changes a scenario through :meth:`~hexkit.scenarios.Scenario.replace`."""
+:class:`hexkit.sim.scenarios.Scenario` (one source of truth with ``hexkit simulate``); the GUI only
+changes a scenario through :meth:`~hexkit.sim.scenarios.Scenario.replace`."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import dataclasses
 import math
 from typing import NamedTuple
 
-from ..scenarios import SCENARIOS
-from ..sensors import SensorParams
-from ..trajectories import Circle, FilteredStep, Sine
+from ..sim.scenarios import SCENARIOS
+from ..devices.sensors import SensorParams
+from ..motion.trajectories import Circle, FilteredStep, Sine
 
 __all__ = [
     "NOISE",
@@ -56,7 +56,7 @@ class SliderRange(NamedTuple):
 
 def mass_scale_range() -> SliderRange:
     """Controller / true platform mass [-]: 0.25-2, widened to cover every scenario's own
-    ``mass_scale`` (read from :data:`hexkit.scenarios.SCENARIOS` when called)."""
+    ``mass_scale`` (read from :data:`hexkit.sim.scenarios.SCENARIOS` when called)."""
     scales = [float(s.mass_scale) for s in SCENARIOS.values()]
     return SliderRange(min([0.25] + scales), max([2.0] + scales), 0.05)
 
@@ -67,7 +67,7 @@ def speed_range() -> SliderRange:
 
 
 # "Sensor noise" on a scenario without it: 1 um white noise and 1 um quantisation, the
-# resolution of the SRS's magnetostrictive leg-length sensors (hexkit.sensors).
+# resolution of the SRS's magnetostrictive leg-length sensors (hexkit.devices.sensors).
 NOISE = dict(noise_std=1e-6, quantisation=1e-6)
 
 

@@ -1,5 +1,5 @@
 """:class:`RunRecorder`: the last seconds of a live run in fixed-size ring buffers, turned into a
-:class:`hexkit.simulation.SimResult` (the rows of ``hexkit simulate --out``: state at t_k, force
+:class:`hexkit.sim.simulation.SimResult` (the rows of ``hexkit simulate --out``: state at t_k, force
 held over [t_k, t_k+1)) so that a live run can be saved and replayed.
 
 The buffers are allocated and touched once (so recording never grows the process); a reset
@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..results import LOG_SHAPES
-from ..simulation import Sample, SimResult
+from ..sim.results import LOG_SHAPES
+from ..sim.simulation import Sample, SimResult
 
 __all__ = ["RunRecorder", "sample_of"]
 
-_SHAPES = {"t": (), **LOG_SHAPES}  # the rows of a run (hexkit.results)
+_SHAPES = {"t": (), **LOG_SHAPES}  # the rows of a run (hexkit.sim.results)
 
 
 class RunRecorder:
@@ -34,7 +34,7 @@ class RunRecorder:
         self.n = 0
 
     def add(self, sample, x: np.ndarray) -> None:
-        """Record a :class:`hexkit.simulation.Sample` and the plant state x (13,) it was taken at."""
+        """Record a :class:`hexkit.sim.simulation.Sample` and the plant state x (13,) it was taken at."""
         i, a = self.n % self.capacity, self._a
         a["t"][i], a["L"][i], a["Ldot"][i], a["L_ref"][i], a["Ldot_ref"][i] = (
             sample.t, sample.L, sample.Ld, sample.L_ref, sample.Ld_ref)
@@ -68,10 +68,10 @@ class RunRecorder:
 
 
 def sample_of(run: SimResult, j: int, hexapod, trajectory) -> Sample:
-    """Row ``j`` of a run as the :class:`hexkit.simulation.Sample` a step returns (pose and
+    """Row ``j`` of a run as the :class:`hexkit.sim.simulation.Sample` a step returns (pose and
     twist from the logged state, the reference pose from ``trajectory``)."""
-    from ..dynamics import state_to_pose_twist
-    from ..trajectories import platform_reference
+    from ..model.dynamics import state_to_pose_twist
+    from ..motion.trajectories import platform_reference
 
     x = np.concatenate([run.platform_position[j], run.platform_quat_xyzw[j], run.platform_velocity[j],
                         run.platform_omega[j]])

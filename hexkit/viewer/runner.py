@@ -1,10 +1,10 @@
-""":class:`SimulationRunner`: a closed-loop :class:`hexkit.simulation.Simulation` stepped in a
+""":class:`SimulationRunner`: a closed-loop :class:`hexkit.sim.simulation.Simulation` stepped in a
 background thread at (up to) real time, with lock-protected settings and snapshots.
 
 Timing: the simulation advances in fixed steps of ``sim.dt``; simulation time never depends on
 wall time. The thread aims at ``sim time = speed * wall time`` from the last (re-)anchoring and
 steps in chunks of at most one publishing period (1/60 s of wall time; one call of the compiled
-loop, :meth:`hexkit.simulation.Simulation.run`, where it applies), then publishes a
+loop, :meth:`hexkit.sim.simulation.Simulation.run`, where it applies), then publishes a
 :class:`Snapshot` (at twice the display rate, so that every display frame finds a fresh one).
 When it falls behind by more than ``max_lag`` [s] of simulation time it drops the debt
 (re-anchors) instead of racing to catch up, so a slow machine runs slower than real time and
@@ -29,7 +29,7 @@ at once. A change that cannot be applied (for instance a trajectory that leaves 
 keeps the current run and sends ``("error", message)``.
 
 A noise toggle keeps the state and seeds the new sensor from the current leg motion
-(:meth:`hexkit.simulation.Simulation.set_sensor`), so the switch does not kick the loop.
+(:meth:`hexkit.sim.simulation.Simulation.set_sensor`), so the switch does not kick the loop.
 """
 
 from __future__ import annotations
@@ -42,15 +42,14 @@ from typing import Callable
 
 import numpy as np
 
-from ..engine import unsupported
+from ..sim.engine import unsupported
 from ..errors import DivergenceError, UnknownOptionError
-from ..model import HexapodModel
-from ..scenarios import Scenario, get_scenario
-from ..simulation import SimResult, Simulation
+from ..model.loader import HexapodModel
+from ..sim.scenarios import Scenario, get_scenario
+from ..sim.simulation import SimResult, Simulation
 from .presets import SCENARIO_TRAJECTORY, describe_sensor, has_noise
 from .recorder import RunRecorder, sample_of
-from .state import (History, RateWindow, RunnerSettings, Snapshot, resolve_settings, scenario_for, snapshot_of,
-                    validate_changes)
+from .state import History, RateWindow, RunnerSettings, Snapshot, resolve_settings, scenario_for, snapshot_of, validate_changes
 
 __all__ = ["RunnerSettings", "SimulationRunner", "Snapshot"]
 

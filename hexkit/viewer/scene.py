@@ -2,7 +2,7 @@
 Pinocchio.
 
 One kinematics for the whole project: a platform pose goes through
-:func:`hexkit.kinematics.configuration` (analytic IK) to the closed tree configuration q, and
+:func:`hexkit.model.kinematics.configuration` (analytic IK) to the closed tree configuration q, and
 ``pinocchio.framesForwardKinematics`` gives every body's ``data.oMf[i]`` = ``T_world_<frame i>``
 (the world frame of the model is the hexapod's base frame, z up). Quaternions are xyzw inside
 hexkit and wxyz in viser; :func:`wxyz_from_rotation` is the only conversion.
@@ -37,8 +37,8 @@ from collections import defaultdict
 import numpy as np
 import pinocchio as pin
 
-from ..kinematics import Pose, configuration
-from ..model import HexapodModel
+from ..model.kinematics import Pose, configuration
+from ..model.loader import HexapodModel
 from .visuals import Visual, joint_visuals, load_visuals
 
 __all__ = ["HexapodScene", "force_colours", "magnified_pose", "wxyz_from_rotation"]

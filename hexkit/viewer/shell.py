@@ -21,7 +21,7 @@ import contextlib
 import threading
 import time
 
-from ..model import HexapodModel
+from ..model.loader import HexapodModel
 from .display import DisplayControls
 from .panels import PlotPanel, notify_all, readouts_markdown
 from .scene import HexapodScene

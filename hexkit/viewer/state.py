@@ -1,5 +1,5 @@
 """The data the simulation runner shares with the display: the user's settings and the
-:class:`hexkit.scenarios.Scenario` they stand for (:func:`scenario_for`), the published
+:class:`hexkit.sim.scenarios.Scenario` they stand for (:func:`scenario_for`), the published
 :class:`Snapshot`, the rolling plot window (:class:`History`) and the real-time factor's window
 (:class:`RateWindow`)."""
 
@@ -13,8 +13,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import ParameterError, UnknownOptionError
-from ..kinematics import Pose
-from ..scenarios import SCENARIOS, Scenario, get_scenario
+from ..model.kinematics import Pose
+from ..sim.scenarios import SCENARIOS, Scenario, get_scenario
 from .presets import SCENARIO_TRAJECTORY, TRAJECTORIES, has_noise, mass_scale_range, noisy, quiet, speed_range
 
 __all__ = ["History", "RateWindow", "RunnerSettings", "Snapshot", "resolve_settings", "scenario_for",
@@ -27,7 +27,7 @@ class RunnerSettings:
     always ``get_scenario(scenario).replace(...).simulation(hexapod)``).
 
     Attributes:
-        scenario: Name in :data:`hexkit.scenarios.SCENARIOS`.
+        scenario: Name in :data:`hexkit.sim.scenarios.SCENARIOS`.
         trajectory: Key of :data:`hexkit.viewer.presets.TRAJECTORIES` (default: the scenario's).
         mass_scale: Controller's platform mass and inertia / true ones [-]; None: the scenario's.
         speed: Target simulation seconds per wall second [-].
@@ -137,10 +137,10 @@ def snapshot_of(sim, hexapod, sample, *, generation: int, running: bool, diverge
                 rtf: float, settings: RunnerSettings) -> Snapshot:
     """The :class:`Snapshot` of ``sim`` after ``sample`` (the last step's; None: nothing stepped
     since the last reset, the current state is shown)."""
-    from ..dynamics import state_to_pose_twist
-    from ..effectiveness import conditioning
-    from ..kinematics import inverse_kinematics
-    from ..trajectories import leg_reference
+    from ..model.dynamics import state_to_pose_twist
+    from ..model.effectiveness import conditioning
+    from ..model.kinematics import inverse_kinematics
+    from ..motion.trajectories import leg_reference
     from .presets import describe_sensor
 
     if sample is not None:

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError
-from ..model import HexapodModel
+from ..model.loader import HexapodModel
 
 __all__ = ["Visual", "joint_visuals", "load_visuals"]
 

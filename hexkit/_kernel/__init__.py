@@ -1,0 +1,32 @@
+"""The compiled core (numba): the plant's tree map, the reduced-coordinate dynamics of a 6-UPS
+hexapod, the packed model interface, and the closed loop that runs many control samples per call.
+
+Functions of flat arrays only, with no Python objects in the hot path. The bottom layer: it may
+import :mod:`hexkit.errors` and nothing else of hexkit. The model layer (:mod:`hexkit.model`)
+evaluates the plant through it, the engine (:mod:`hexkit.sim.engine`) packs components into it.
+It sits below :mod:`hexkit.model` rather than inside :mod:`hexkit.sim` because the model's own
+forward kinematics and :class:`~hexkit.model.dynamics.ReducedDynamics` call its plant kernels;
+inside ``sim`` those would be upward imports.
+"""
+
+from .._lazy import attach
+
+__getattr__, __dir__, __all__ = attach(__name__, {
+    "JOINT_CODES": "reduced",
+    "JointTable": "packed",
+    "cholesky": "tree",
+    "closure_gap": "reduced",
+    "effectiveness_of": "packed",
+    "joint_forces": "tree",
+    "pack": "packed",
+    "packed_eval": "packed",
+    "platform_rates": "tree",
+    "pose_defect": "tree",
+    "reduced_derivative": "reduced",
+    "reduced_rk4": "reduced",
+    "run_loop": "loop",
+    "same_geometry": "packed",
+    "spd_solve": "tree",
+    "tree_map": "tree",
+    "tree_state": "tree",
+})

@@ -1,0 +1,263 @@
+"""Building blocks of the compiled closed loop (:mod:`hexkit._kernel.loop`), numba: the configuration
+layout, the plant model as one tuple, and the filter and actuator kernels, each the compiled
+twin of a Python class (named in its docstring; the tests compare the two loops).
+
+A model is the tuple of :func:`hexkit._kernel.packed._unpack` (``P``) with its work buffers
+(:func:`work`, ``W``), so the kernels pass two names instead of forty arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .tree import njit, tree_map
+from .reduced import _placements, closure_gap, reduced_derivative, reduced_rk4
+
+# Status codes of run_loop (hexkit.sim.engine turns them into DivergenceError messages).
+STATUS = {0: "ok", 1: "stroke", 2: "non-finite state", 3: "leg error", 4: "G_n not positive definite",
+          5: "FK singular", 6: "FK not converged", 7: "H singular", 8: "G singular", 9: "non-finite force",
+          10: "plant mass matrix", 11: "plant non-finite", 12: "FK stroke", 13: "nominal mass matrix"}
+
+# Indices of the integer configuration ``ci``.
+CI_SUBSTEPS, CI_SENSOR_TRUE, CI_DELAY, CI_NOISE, CI_SENSOR_FILTER, CI_CONTROLLER, CI_FEEDFORWARD = range(7)
+CI_G_SOURCE, CI_G_MODEL, CI_F0_WINDOW, CI_F0_MODEL, CI_F0_FILTER, CI_F0_END, CI_ACTUATOR = range(7, 14)
+CI_FORCE_LIMIT, CI_VELOCITY_LIMIT, CI_PID_FF, CI_HYD_FF, CI_F0_DELAY, CI_SAME_GEOMETRY, CI_SIZE = range(14, 21)
+# Indices of the float configuration ``cf``.
+(CF_DT, CF_DIVERGENCE, CF_QUANT, CF_KP, CF_KD, CF_KI, CF_CTRL_TAU, CF_CTRL_RATE, CF_CTRL_LIMIT, CF_ACT_TAU,
+ CF_ACT_RATE, CF_ACT_LIMIT, CF_HYD_AREA, CF_HYD_PS, CF_HYD_QN, CF_HYD_DPN, CF_HYD_KQ, CF_HYD_CP, CF_HYD_KF,
+ CF_HYD_TAUV, CF_HYD_LEAK, CF_FK_TOL, CF_SIZE) = range(23)
+
+
+
+# ----------------------------------------------------------------------------- the model tuple
+@njit(cache=True)
+def work(P):
+    """Work buffers of model ``P``: (q, v, T, cb, ddq, Mred, xdd, Rm, pm, V, A, F, Jc)."""
+    iq, iv, jtype = P[18], P[19], P[16]
+    nq = nv = 0
+    for j in range(1, iq.shape[0]):
+        ff = jtype[j] == 2
+        nq = max(nq, iq[j] + (7 if ff else 1))
+        nv = max(nv, iv[j] + (6 if ff else 1))
+    nj = iq.shape[0]
+    return (np.empty(nq), np.empty(nv), np.empty((nv, 6)), np.empty(nv), np.empty(nv), np.empty((6, 6)),
+            np.empty(6), np.empty((nj, 3, 3)), np.empty((nj, 3)), np.empty((nj, 6)), np.empty((nj, 6)),
+            np.empty((nj, 6)), np.empty((nj, 6, 6)))
+
+
+@njit(cache=True)
+def derivative(P, W, x, F, out):
+    """:func:`hexkit._kernel.reduced.reduced_derivative` of model P at state x, forces F; False if
+    T^T M T is not positive definite. Leaves q, v, T, ddq and T^T M T in W."""
+    (upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v,
+     friction, parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity, cj1, cp1, cj2, cp2) = P
+    q, v, T, cb, ddq, Mred, xdd, Rm, pm, V, A, Fb, Jc = W
+    return reduced_derivative(x, F, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v,
+                              u2_v, act_v, gimbal_v, friction, parent, jtype, axis, iq, iv, Rp, pp, mass, lever,
+                              inertia, gravity, q, v, T, cb, ddq, Mred, xdd, Rm, pm, V, A, Fb, Jc, out)
+
+
+@njit(cache=True)
+def rk4(P, W, x, F0, Fm, F1, h, out):
+    """:func:`hexkit._kernel.reduced.reduced_rk4`: 0, 1 (mass matrix) or 2 (non-finite)."""
+    (upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v,
+     friction, parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity, cj1, cp1, cj2, cp2) = P
+    q, v, T, cb, ddq, Mred, xdd, Rm, pm, V, A, Fb, Jc = W
+    return reduced_rk4(x, F0, Fm, F1, h, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q,
+                       u1_v, u2_v, act_v, gimbal_v, friction, parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia,
+                       gravity, q, v, T, cb, ddq, Mred, xdd, Rm, pm, V, A, Fb, Jc, out)
+
+
+@njit(cache=True)
+def tree(P, W, x):
+    """The closed tree at x without the bias terms: q and T in W."""
+    (upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v) = P[:13]
+    tree_map(x, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v,
+             W[0], W[2], W[3], False)
+
+
+@njit(cache=True)
+def place(P, W):
+    """The joint placements of the tree configuration in W (after :func:`tree`) into W."""
+    _placements(W[0], P[15], P[16], P[17], P[20], P[21], P[18], W[7], W[8])
+
+
+@njit(cache=True)
+def gap(P, W, x):
+    """Closure gap [m] of the kernel's tree configuration at state x."""
+    tree(P, W, x)
+    place(P, W)
+    return placed_gap(P, W)
+
+
+@njit(cache=True)
+def placed_gap(P, W):
+    """Closure gap [m] of the placements in W (after :func:`place`)."""
+    return closure_gap(P[15], W[7], W[8], P[26], P[27], P[28], P[29])
+
+
+# ----------------------------------------------------------------------------- filters, actuators
+@njit(cache=True)
+def biquad(b, a, z, x, y):
+    """:class:`hexkit.devices.filters.ButterworthLowPass` (order 2, transposed direct form II), one
+    sample on 6 channels; ``y`` may be ``x``."""
+    for i in range(6):
+        yi = b[0] * x[i] + z[0, i]
+        z[0, i] = b[1] * x[i] + z[1, i] - a[1] * yi
+        z[1, i] = b[2] * x[i] - a[2] * yi
+        y[i] = yi
+
+
+@njit(cache=True)
+def clip(F, limit, out):
+    for i in range(6):
+        out[i] = min(max(F[i], -limit), limit)
+
+
+@njit(cache=True)
+def lag_at(F0, u, tau, r, s, out):
+    """:meth:`hexkit.devices.actuators.LagActuator.profile`: the force s [s] after F0 (6,) for the
+    clipped command u held (time constant tau, rate limit r)."""
+    for i in range(6):
+        e0 = u[i] - F0[i]
+        sgn = 1.0 if e0 > 0.0 else (-1.0 if e0 < 0.0 else 0.0)
+        if tau == 0.0:
+            out[i] = u[i] if r == np.inf else F0[i] + sgn * min(abs(e0), r * s)
+        elif r == np.inf:
+            out[i] = u[i] - e0 * math.exp(-s / tau)
+        else:
+            mag = abs(e0)
+            e_star = r * tau
+            s1 = max(0.0, (mag - e_star) / r)
+            if s < s1:
+                out[i] = F0[i] + sgn * r * s
+            else:
+                out[i] = u[i] - sgn * min(mag, e_star) * math.exp(-max(s - s1, 0.0) / tau)
+
+
+@njit(cache=True)
+def lag_interval(force, command, tau, r, limit, dt, iv, gl_x, gl_w):
+    """:meth:`hexkit.devices.actuators.LagActuator.advance`: the IntervalForces (start, rising,
+    falling, end) of the period into ``iv`` (4, 6); moves ``force`` to the end."""
+    u = np.empty(6)
+    clip(command, limit, u)
+    for i in range(6):
+        iv[0, i] = force[i]
+    if tau == 0.0 and r == np.inf:
+        for i in range(6):
+            iv[1, i] = iv[2, i] = iv[3, i] = force[i] = u[i]
+        return
+    v = np.empty(6)
+    rising = np.zeros(6)
+    falling = np.zeros(6)
+    for n in range(gl_x.shape[0]):
+        lag_at(force, u, tau, r, gl_x[n] * dt, v)
+        for i in range(6):
+            rising[i] += gl_w[n] * gl_x[n] * v[i]
+            falling[i] += gl_w[n] * (1.0 - gl_x[n]) * v[i]
+    lag_at(force, u, tau, r, dt, v)
+    for i in range(6):
+        iv[1, i], iv[2, i], iv[3, i] = 2.0 * rising[i], 2.0 * falling[i], v[i]
+        force[i] = v[i]
+
+
+@njit(cache=True)
+def _flow_gain(cf, P_L, direction):
+    sgn = 1.0 if direction > 0.0 else (-1.0 if direction < 0.0 else 0.0)
+    dp = max(cf[CF_HYD_PS] - sgn * P_L, 0.0)
+    return cf[CF_HYD_QN] * math.sqrt(dp / cf[CF_HYD_DPN])
+
+
+@njit(cache=True)
+def hydraulic_rate(cf, ff, z, u, Ld, dz):
+    """:meth:`hexkit.devices.actuators.HydraulicActuator.derivative`: dz/dt (12,) for the clipped
+    command u and leg rates Ld (``ff``: the velocity feed-forward)."""
+    A, leak = cf[CF_HYD_AREA], cf[CF_HYD_LEAK]
+    for i in range(6):
+        x_v, P_L = z[i], z[6 + i]
+        c = cf[CF_HYD_KF] * (u[i] - A * P_L)
+        if ff:
+            need = A * Ld[i] + leak * P_L
+            c = c + need / max(_flow_gain(cf, P_L, need), 1e-3 * cf[CF_HYD_KQ])
+        c = min(max(c, -1.0), 1.0)
+        Q = _flow_gain(cf, P_L, x_v) * x_v
+        dz[i] = (c - x_v) / cf[CF_HYD_TAUV]
+        dz[6 + i] = cf[CF_HYD_CP] * (Q - A * Ld[i] - leak * P_L)
+
+
+@njit(cache=True)
+def coupled_rk4(P, W, x, z, u, h, cf, ff, xk, zk, zs, xn, mean):
+    """:func:`hexkit.devices.actuators.rk4_coupled` of plant and hydraulic actuator: x (13,) and z (12,)
+    in place one step of ``h``; ``mean`` (6,) the RK4 quadrature of the applied force A P_L.
+    Returns 0, or 1 when T^T M T is not positive definite."""
+    A = cf[CF_HYD_AREA]
+    act_v, v = P[12], W[1]
+    force = np.empty(6)
+    Ld = np.empty(6)
+    mean[:] = 0.0
+    for stage in range(4):
+        w = 0.0 if stage == 0 else (h if stage == 3 else 0.5 * h)
+        for a in range(13):
+            xn[a] = x[a] if stage == 0 else x[a] + w * xk[stage - 1, a]
+        for a in range(12):
+            zs[a] = z[a] if stage == 0 else z[a] + w * zk[stage - 1, a]
+        for a in range(6):
+            force[a] = A * zs[6 + a]
+            mean[a] += (1.0 if stage == 0 or stage == 3 else 2.0) * force[a]
+        if not derivative(P, W, xn, force, xk[stage]):
+            return 1
+        for k in range(6):
+            Ld[k] = v[act_v[k]]  # v = T x_dot of this stage, as hexkit._kernel.tree.tree_state
+        hydraulic_rate(cf, ff, zs, u, Ld, zk[stage])
+    for a in range(13):
+        x[a] = x[a] + h / 6.0 * (xk[0, a] + 2.0 * xk[1, a] + 2.0 * xk[2, a] + xk[3, a])
+    for a in range(12):
+        z[a] = z[a] + h / 6.0 * (zk[0, a] + 2.0 * zk[1, a] + 2.0 * zk[2, a] + zk[3, a])
+    nrm = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6])
+    for a in range(3, 7):
+        x[a] /= nrm
+    for a in range(6):
+        mean[a] /= 6.0
+    return 0
+
+
+@njit(cache=True)
+def platform_mass(mp, R, M):
+    """:func:`hexkit.model.effectiveness.platform_mass_matrix`: the platform-only Cartesian mass
+    (6, 6) about its origin, base frame; mp = [mass, CoM (3, platform frame), inertia (9, about
+    the CoM)]."""
+    m = mp[0]
+    r = np.empty(3)
+    for a in range(3):
+        r[a] = R[a, 0] * mp[1] + R[a, 1] * mp[2] + R[a, 2] * mp[3]
+    rx = np.zeros((3, 3))
+    rx[0, 1], rx[0, 2], rx[1, 0], rx[1, 2], rx[2, 0], rx[2, 1] = -r[2], r[1], r[2], -r[0], -r[1], r[0]
+    Ic = mp[4:13].reshape((3, 3))
+    for a in range(3):
+        for b in range(3):
+            M[a, b] = m if a == b else 0.0
+            M[a, 3 + b] = -m * rx[a, b]
+            M[3 + a, b] = m * rx[a, b]
+            s = 0.0
+            for c in range(3):
+                for e in range(3):
+                    s += R[a, c] * Ic[c, e] * R[b, e]
+            rr = 0.0
+            for c in range(3):
+                rr += rx[a, c] * rx[c, b]
+            M[3 + a, 3 + b] = s - m * rr
+
+
+@njit(cache=True)
+def virtual_control(ff, kp, kd, rL, rLd, rLdd, L, Ld, nu):
+    """:meth:`hexkit.control.LoopGains.virtual_control`: nu of Eq. (17) (ff 0:
+    acceleration, 1: none, 2: printed)."""
+    for a in range(6):
+        if ff == 0:
+            nu[a] = rLdd[a] + kp * (rL[a] - L[a]) + kd * (rLd[a] - Ld[a])
+        elif ff == 1:
+            nu[a] = kp * (rL[a] - L[a]) + kd * (rLd[a] - Ld[a])
+        else:
+            nu[a] = rLd[a] + (kp * (rL[a] - L[a]) + kd * (rLd[a] - Ld[a]))

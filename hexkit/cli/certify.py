@@ -1,0 +1,51 @@
+"""``hexkit certify --scenario NAME [--scenario NAME2 ...] [--json F] [--outdir D] [--quick]
+[--workers N | --scheduler ADDRESS]``: AGARD-AR-144 / FAA Part 60 style motion-system tests
+(describing function, acceleration noise, turn-around bump, dynamic threshold, excursion limits)
+on a scenario's simulated closed loop, several scenarios side by side.
+
+``--json`` holds the report object of one scenario, or ``{"scenarios": [...]}`` for several.
+``--outdir`` gets ``certify_<names>.png`` / ``.pdf`` (the one-page report) and one
+``certify_<NAME>.json`` per scenario. Exit 0 when every case ran, 1 when a case diverged or
+failed (its points are null; the rest is still written), 2 on bad input.
+"""
+
+from __future__ import annotations
+
+from ._executors import add_executor_options, check_executor_options, open_executor
+from ..io import check_outputs, cli_parameters, provenance, write_json
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("certify", help="AGARD-AR-144 / FAA Part 60 motion-system tests on a simulated closed loop")
+    p.add_argument("--scenario", required=True, action="append", metavar="NAME",
+                   help="scenario (see 'hexkit scenarios'); repeat to compare controllers side by side")
+    p.add_argument("--json", metavar="FILE", help="write the report JSON")
+    p.add_argument("--outdir", metavar="DIR", help="write the one-page report (PNG and PDF) and per-scenario JSON")
+    p.add_argument("--quick", action="store_true",
+                   help="2 frequencies (0.5, 2 Hz), one period each, short steps: a smoke test, not for quoting")
+    add_executor_options(p, None)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..model.loader import load
+    from ..report.outputs import write_certification
+    from ..studies.motion_tests import certify
+    from ..sim.scenarios import get_scenario
+    from ..report.tables import certify_table
+
+    check_executor_options(args)
+    check_outputs(("--json", args.json, "file"), ("--outdir", args.outdir, "dir"))
+    scenarios = [get_scenario(n) for n in args.scenario]  # unknown names: exit 2 before any work
+    hexapod = load()
+    with open_executor(args) as executor:
+        reports = [certify(s, hexapod, quick=args.quick, executor=executor, workers=args.workers,
+                           progress=None if args.no_progress else f"certify {s.name}") for s in scenarios]
+    print(certify_table(reports))
+    stamp = provenance(cli_parameters(args))
+    objs = [{**r.to_json(), **stamp} for r in reports]
+    if args.json:
+        write_json(args.json, objs[0] if len(objs) == 1 else {"scenarios": objs, **stamp})
+    if args.outdir is not None:
+        print(f"wrote {write_certification(reports, objs, args.outdir)} and .pdf")
+    return 1 if any(r.failures for r in reports) else 0

@@ -1,0 +1,58 @@
+"""PID in leg space, the industry default: F = F_ff + Kp e + Ki int(e) + Kd e_dot per leg.
+
+Gains by pole placement on one leg seen as a mass m_eff = 1 / mean(diag G) at neutral:
+m s^3 + Kd s^2 + Kp s + Ki = m (s + w)^3, i.e. Kd = 3 m w, Kp = 3 m w^2, Ki = m w^3. The leg
+coupling (off-diagonal G) and the pose dependence are what PID ignores. Optional feed-forward
+F_ff of the static forces holding the platform at the reference pose (nominal model).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model.dynamics import ReducedDynamics
+from ..model.effectiveness import effectiveness_pinocchio
+from ..errors import SingularPoseError
+from ..model.kinematics import Pose, Twist
+from ..model.loader import HexapodModel
+from .protocol import PidGains  # defined with the other gains, where it imports light
+
+__all__ = ["PidController", "PidGains"]
+
+
+class PidController:
+    """Decentralised leg-space PID."""
+
+    def __init__(self, hexapod: HexapodModel, gains: PidGains = PidGains(), mass_scale: float = 1.0):
+        self.hexapod, self.gains = hexapod, gains
+        self.name = f"PID ({gains.bandwidth_hz:g} Hz{', gravity ff' if gains.gravity_feedforward else ''})"
+        nominal = hexapod.with_platform_scale(mass_scale) if mass_scale != 1.0 else hexapod
+        self._plant = ReducedDynamics(nominal)  # compiled, same physics as ConstrainedDynamics
+        g = hexapod.geometry
+        G0 = effectiveness_pinocchio(self._plant, Pose(g.neutral_position, g.neutral_rotation))
+        m = 1.0 / float(np.mean(np.diag(G0)))
+        w = 2 * math.pi * gains.bandwidth_hz
+        self.kp, self.ki, self.kd = 3 * m * w * w, m * w**3, 3 * m * w
+        self._integral = np.zeros(6)
+        self._last_t = None
+        self.last_G = None
+
+    def reset(self, forces: np.ndarray) -> None:
+        self._integral = np.zeros(6)
+        self._last_t = None
+
+    def step(self, measurement, reference) -> np.ndarray:
+        e = reference.L - measurement.L
+        if self._last_t is not None:
+            self._integral += e * (measurement.t - self._last_t)
+        self._last_t = measurement.t
+        F = self.kp * e + self.ki * self._integral + self.kd * (reference.Ld - measurement.Ld)
+        if self.gains.gravity_feedforward:
+            acc = self._plant.accelerations(reference.pose, Twist.zero(), np.zeros(6))
+            try:
+                F = F + np.linalg.solve(self._plant.effectiveness(), -acc.leg)
+            except np.linalg.LinAlgError:
+                raise SingularPoseError(f"G is singular at the reference pose, t = {measurement.t:.4f} s") from None
+        return F

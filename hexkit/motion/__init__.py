@@ -1,0 +1,35 @@
+"""Reference motion: trajectories and their leg-space images, reference files (CSV), the fade-in
+from rest, washout motion cueing and the aircraft motion it takes.
+
+Layer 3: may import :mod:`hexkit.devices`, :mod:`hexkit.model` and below.
+"""
+
+from .._lazy import attach
+
+__getattr__, __dir__, __all__ = attach(__name__, {
+    "AircraftMotion": "aircraft",
+    "Circle": "trajectories",
+    "CueInputError": "aircraft",
+    "CueResult": "washout",
+    "FRAMES": "aircraft",
+    "FadeIn": "trajectories",
+    "FilteredStep": "trajectories",
+    "HeadCues": "washout",
+    "LegReference": "trajectories",
+    "MAX_BYTES": "reference_csv",
+    "MAX_LINE": "reference_csv",
+    "PoseSeries": "trajectories",
+    "Sine": "trajectories",
+    "Trajectory": "trajectories",
+    "WashoutParams": "washout",
+    "commanded_head_cues": "washout",
+    "cue_extras": "washout",
+    "head_cues": "washout",
+    "head_cues_from_result": "washout",
+    "leg_reference": "trajectories",
+    "platform_reference": "trajectories",
+    "read_pose_csv": "reference_csv",
+    "sample_leg_reference": "trajectories",
+    "sample_offsets": "trajectories",
+    "washout": "washout",
+})

@@ -1,0 +1,26 @@
+"""Figures and tables of library results (matplotlib imported lazily, Agg backend), and the files
+a study writes.
+
+Layer 8: may import :mod:`hexkit.arms`, :mod:`hexkit.studies` and every layer below.
+"""
+
+from .._lazy import attach
+
+__getattr__, __dir__, __all__ = attach(__name__, {
+    "certify_table": "tables",
+    "format_paper_table": "tables",
+    "plot_budget": "figures",
+    "plot_certification": "motion_figures",
+    "plot_comparison": "figures",
+    "plot_condition": "figures",
+    "plot_cues": "motion_figures",
+    "plot_leg_errors": "figures",
+    "plot_leg_lengths": "figures",
+    "plot_paper_summary": "figures",
+    "plot_robot_condition": "figures",
+    "plot_tracking": "figures",
+    "run_table": "tables",
+    "stroke_table": "tables",
+    "write_certification": "outputs",
+    "write_paper_outputs": "outputs",
+})

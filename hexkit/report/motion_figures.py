@@ -1,0 +1,118 @@
+"""Figures of motion cueing and of the motion-system tests (matplotlib, Agg, imported lazily)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["plot_certification", "plot_cues"]
+
+_CUE_LABELS = ("f_x [m/s^2]", "f_y [m/s^2]", "f_z [m/s^2]", "p [deg/s]", "q [deg/s]", "r [deg/s]")
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_cues(motion, commanded, path: str | Path, delivered=None, cue=None, label: str = "") -> Path:
+    """Aircraft specific force and angular rate at the pilot's head (z-down body axes) against the
+    commanded platform's (a perfect motion system) and, if given, the simulated platform's; the
+    tilt-coordination rate, a rotation the aircraft does not have, is drawn on p and q."""
+    plt = _plt()
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True, constrained_layout=True)
+    f_ac, w_ac = motion.z_down()
+    series = [(motion.t, np.column_stack([f_ac, np.degrees(w_ac)]), "aircraft", dict(color="k", lw=1.2))]
+    series.append((commanded.t, np.column_stack([commanded.specific_force, np.degrees(commanded.rate)]),
+                   "platform reference (perfect motion system)", dict(color="C0", lw=1.0, ls="--")))
+    if delivered is not None:
+        series.append((delivered.t, np.column_stack([delivered.specific_force, np.degrees(delivered.rate)]),
+                       f"simulated platform ({label})", dict(color="C1", lw=0.8, alpha=0.8)))
+    for j in range(6):
+        ax = axes[j % 3, j // 3]
+        for t, y, name, style in series:
+            ax.plot(t, y[:, j], label=name, **style)
+        if cue is not None and j in (3, 4):
+            tilt_zdown = cue.tilt[:, j - 3] * (1.0 if j == 3 else -1.0)
+            rate = np.degrees(np.gradient(tilt_zdown, cue.t))
+            ax.plot(cue.t, rate, color="C3", lw=0.9, ls=":", label="tilt-coordination rate (false cue)")
+        ax.set_ylabel(_CUE_LABELS[j])
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, loc="best")
+    axes[0, 1].legend(fontsize=7, loc="best") if cue is not None else None
+    for ax in axes[-1]:
+        ax.set_xlabel("time t [s]")
+    return _finish(fig, path, "specific force and angular rate at the pilot's head, body axes "
+                              "(x forward, y right, z down)", fontsize=10, dpi=110)
+
+
+def plot_certification(reports, path: str | Path) -> Path:
+    """One page: describing function (gain, phase) per DOF, one curve per scenario, and tables of
+    bandwidth, phase at 1 Hz, acceleration noise, turn-around bump, dynamic threshold and
+    excursion limits. ``path`` may end in .png or .pdf."""
+    plt = _plt()
+    from ..studies.motion_tests import DOFS
+
+    fig = plt.figure(figsize=(11.7, 16.5), constrained_layout=True)  # A3 portrait-ish page
+    gs = fig.add_gridspec(5, 3, height_ratios=[1, 0.7, 1, 0.7, 1.25])
+    for j, dof in enumerate(DOFS):
+        r0 = 2 * (j // 3)
+        axg = fig.add_subplot(gs[r0, j % 3])
+        axp = fig.add_subplot(gs[r0 + 1, j % 3], sharex=axg)
+        for k, rep in enumerate(reports):
+            df = rep.describing_function[dof]
+            axg.semilogx(df.frequency_hz, 20 * np.log10(df.gain), "o-", ms=3, color=f"C{k}", label=rep.scenario)
+            axp.semilogx(df.frequency_hz, df.phase_deg, "o-", ms=3, color=f"C{k}")
+        axg.axhline(-3.0, color="k", lw=0.6, ls=":")
+        axg.set_title(f"{dof}: acceleration out / in", fontsize=9)
+        axg.set_ylabel("gain [dB]")
+        axp.set_ylabel("phase [deg]")
+        axp.set_xlabel("frequency [Hz]")
+        for ax in (axg, axp):
+            ax.grid(alpha=0.3, which="both")
+        if j == 0:
+            axg.legend(fontsize=7)
+    ax = fig.add_subplot(gs[4, :])
+    ax.axis("off")
+    rows, cols = [], ["DOF"]
+    for rep in reports:
+        cols += [f"{rep.scenario}:\nBW -3 dB [Hz]", "phase\n@1 Hz [deg]", "noise\n@0.1 Hz [%]", "bump\n[% of a]",
+                 "threshold\n[ms]"]
+    for dof in DOFS:
+        row = [dof]
+        for rep in reports:
+            s = rep.dof_summary(dof)
+            row += [_fmt(s["bandwidth_hz"], ".2f", "> max f"), _fmt(s["phase_at_1hz_deg"], ".1f"),
+                    _fmt(100 * s["noise_ratio"], ".2f"), _fmt(100 * s["bump_ratio"], ".1f"),
+                    _fmt(1e3 * s["dynamic_threshold_s"] if s["dynamic_threshold_s"] is not None else None, ".0f")]
+        rows.append(row)
+    table = ax.table(cellText=rows, colLabels=cols, loc="upper center", cellLoc="center")
+    table.auto_set_font_size(False)
+    table.set_fontsize(6)
+    table.scale(1.0, 2.0)
+    lim = reports[0].excursion_limits
+    text = "excursion limits (single DOF from neutral): " + ", ".join(
+        f"{d} {lim[d]['min']:+.3f}/{lim[d]['max']:+.3f} {lim[d]['unit']}" for d in DOFS)
+    notes = [text] + [f"{rep.scenario}: {rep.label}" for rep in reports]
+    ax.text(0.0, 0.02, "\n".join(notes), fontsize=7, va="bottom", transform=ax.transAxes, wrap=True)
+    return _finish(fig, path, "AGARD-AR-144 style motion-system tests on the simulated SRS "
+                              "(simulation, not a machine measurement)", fontsize=11, dpi=100)
+
+
+def _finish(fig, path: str | Path, title: str, fontsize: float, dpi: int) -> Path:
+    """Title the figure, write it to ``path`` atomically (:func:`hexkit.io.save_figure`) and close it."""
+    from ..io import save_figure
+
+    fig.suptitle(title, fontsize=fontsize)
+    path = save_figure(fig, path, dpi=dpi)
+    _plt().close(fig)
+    return path
+
+
+def _fmt(v, spec: str, none: str = "-") -> str:
+    return none if v is None else format(v, spec)

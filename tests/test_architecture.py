@@ -1,0 +1,209 @@
+"""The house rules of hexkit's package layout, checked by parsing the source (ast), so that they
+cannot drift: the layer order of the subpackages, no import cycle among hexkit's modules
+(imports inside functions counted), the size of the top level, docstrings and sorted ``__all__``
+in every subpackage, and the lazy namespaces pointing at modules that exist."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import hexkit
+
+PACKAGE = Path(hexkit.__file__).resolve().parent
+
+# Layer of each top-level part of hexkit; a module may import modules of its own layer or lower.
+# The cross-cutting modules (layer 0) are imported by all and import only each other.
+LAYERS = {
+    "hexkit._version": 0, "hexkit._lazy": 0, "hexkit.errors": 0, "hexkit.validate": 0, "hexkit.io": 0,
+    "hexkit.progress": 0, "hexkit.choices": 0,
+    "hexkit._kernel": 1,
+    "hexkit.model": 2,
+    "hexkit.devices": 3,
+    "hexkit.motion": 4,
+    "hexkit.control": 5,
+    "hexkit.sim": 6,
+    "hexkit.studies": 7,
+    "hexkit.arms": 8,
+    "hexkit.report": 9,
+    "hexkit.viewer": 10,
+    "hexkit.cli": 11,
+    "hexkit.data": 0,
+    "hexkit.__main__": 12,
+}
+SUBPACKAGES = ("model", "devices", "motion", "control", "sim", "studies", "arms", "report", "cli", "viewer")
+
+
+def _modules() -> dict[str, Path]:
+    mods = {}
+    for f in PACKAGE.rglob("*.py"):
+        rel = f.relative_to(PACKAGE.parent).with_suffix("")
+        mods[".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)] = f
+    return mods
+
+
+MODULES = _modules()
+
+
+def _imports(module: str) -> set[str]:
+    """hexkit modules that ``module`` imports anywhere in its body (functions included)."""
+    f = MODULES[module]
+    is_pkg = f.name == "__init__.py"
+    out = set()
+    for n in ast.walk(ast.parse(f.read_text())):
+        if isinstance(n, ast.ImportFrom):
+            if n.level:
+                base = module.split(".") if is_pkg else module.split(".")[:-1]
+                base = base[: len(base) - (n.level - 1)]
+                target = ".".join(base + ([n.module] if n.module else []))
+            else:
+                target = n.module or ""
+            names = [f"{target}.{a.name}" for a in n.names]
+            hit = [x for x in names if x in MODULES]
+            out.update(hit or ([target] if target in MODULES else []))
+        elif isinstance(n, ast.Import):
+            out.update(a.name for a in n.names if a.name in MODULES)
+    out.discard(module)
+    return out
+
+
+GRAPH = {m: _imports(m) for m in MODULES}
+
+
+def _layer(module: str) -> int | None:
+    parts = module.split(".")
+    for k in range(len(parts), 0, -1):
+        key = ".".join(parts[:k])
+        if key in LAYERS:
+            return LAYERS[key]
+    return None
+
+
+def test_every_module_has_a_layer():
+    """Every module of hexkit belongs to one layer of LAYERS (the package root aside): a new
+    top-level module or subpackage must be placed in the order on purpose."""
+    assert [m for m in MODULES if m != "hexkit" and _layer(m) is None] == []
+
+
+def test_imports_follow_the_layer_order():
+    """No module imports a module of a higher layer (model <- devices <- motion <- control <- sim
+    <- studies <- arms <- report <- viewer <- cli), imports inside functions included."""
+    bad = [f"{m} -> {t}" for m, ts in GRAPH.items() if m != "hexkit" for t in ts
+           if t != "hexkit" and _layer(t) > _layer(m)]
+    assert bad == []
+
+
+def test_no_module_imports_the_package_root():
+    """The root only names things (lazily); no module takes a name from it."""
+    assert [m for m, ts in GRAPH.items() if "hexkit" in ts and m != "hexkit.__main__"] == []
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out, counter = {}, {}, [], set(), [], [0]
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_cycles():
+    """No cycle among hexkit's modules, counting imports inside functions."""
+    assert _cycles(GRAPH) == []
+
+
+def test_cycle_finder_finds_a_planted_cycle():
+    """The cycle check itself: a graph with a -> b -> c -> a and a tail d -> a gives one cycle."""
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_top_level_is_small():
+    """At most 12 modules at the top of hexkit/, and the subpackages of the layout exist."""
+    top = [f.name for f in PACKAGE.glob("*.py")]
+    assert len(top) <= 12, sorted(top)
+    assert all((PACKAGE / p / "__init__.py").is_file() for p in SUBPACKAGES)
+
+
+def _attach_mapping(init: Path) -> dict[str, str] | None:
+    for n in ast.walk(ast.parse(init.read_text())):
+        if isinstance(n, ast.Call) and getattr(n.func, "id", None) == "attach":
+            return ast.literal_eval(n.args[1])
+    return None
+
+
+@pytest.mark.parametrize("package", ("",) + SUBPACKAGES + ("_kernel",))
+def test_package_namespace(package):
+    """Each package __init__ has a docstring, declares its names through hexkit._lazy.attach (the
+    one lazy mechanism), each name pointing at an existing submodule that defines it, and its
+    __all__ is sorted."""
+    import importlib
+
+    init = PACKAGE / package / "__init__.py"
+    assert ast.get_docstring(ast.parse(init.read_text())), init
+    name = "hexkit" + (f".{package}" if package else "")
+    mod = importlib.import_module(name)
+    assert list(mod.__all__) == sorted(mod.__all__)
+    mapping = _attach_mapping(init)
+    if package == "cli":
+        assert mapping is None and mod.__all__ == ["main"]
+        return
+    assert mapping is not None, f"{init} does not use hexkit._lazy.attach"
+    for public, sub in mapping.items():
+        target = f"{name}.{sub}"
+        assert target in MODULES, f"{name}.{public} -> missing module {target}"
+        tree = ast.parse(MODULES[target].read_text())
+        defined = {n.name for n in tree.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
+        defined |= {t.id for n in tree.body if isinstance(n, (ast.Assign, ast.AnnAssign))
+                    for t in (n.targets if isinstance(n, ast.Assign) else [n.target]) if isinstance(t, ast.Name)}
+        defined |= {a.asname or a.name for n in tree.body if isinstance(n, ast.ImportFrom) for a in n.names}
+        assert public in defined, f"{name}.{public}: {target} does not define it"
+
+
+def test_no_hand_written_lazy_loaders():
+    """Only hexkit._lazy defines a module-level __getattr__ function (PEP 562)."""
+    found = [m for m, f in MODULES.items() if m != "hexkit._lazy"
+             and any(isinstance(n, ast.FunctionDef) and n.name == "__getattr__" for n in ast.parse(f.read_text()).body)]
+    assert found == []
+
+
+def _public_definitions():
+    for m, f in sorted(MODULES.items()):
+        if any(p.startswith("_") and p not in ("__init__", "__main__") for p in m.split(".")):
+            continue
+        tree = ast.parse(f.read_text())
+        for n in tree.body:
+            if isinstance(n, (ast.FunctionDef, ast.ClassDef)) and not n.name.startswith("_"):
+                yield m, n
+
+
+def test_public_functions_and_classes_have_docstrings():
+    """Every public function and class of a public module has a docstring (private modules,
+    whose names start with an underscore, and CLI parser hooks aside)."""
+    missing = [f"{m}.{n.name}" for m, n in _public_definitions()
+               if not ast.get_docstring(n) and not (m.startswith("hexkit.cli.") and n.name in ("add_parser", "run"))]
+    assert missing == []
