@@ -39,9 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     import hexkit as hk
-    from hexkit.studies.workspace import conditioning_map, random_offsets, sample_workspace
     from hexkit.model.kinematics import pose_from_offset
     from hexkit.studies.robustness import Nominal, margin_map
+    from hexkit.studies.workspace import conditioning_map, random_offsets, sample_workspace
 
     hexapod = hk.load()
     ranges = dict(x=(-0.4, 0.4), y=(-0.4, 0.4), z=(-0.3, 0.3), roll=(-0.2, 0.2), pitch=(-0.2, 0.2), yaw=(-0.3, 0.3))

@@ -20,8 +20,8 @@ import pinocchio as pin
 
 import hexkit as hk
 from hexkit.control.protocol import ReferenceSample
-from hexkit.sim.scenarios import get_scenario
 from hexkit.devices.sensors import Measurement
+from hexkit.sim.scenarios import get_scenario
 
 
 def bare_calls(hexapod, n: int) -> float:

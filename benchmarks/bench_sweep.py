@@ -14,7 +14,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from hexkit.studies.sweeps import dask_executor, run_sweep
+from hexkit.studies.executors import dask_executor
+from hexkit.studies.sweeps import run_sweep
 
 VALUES = [500.0, 750.0, 1000.0, 1250.0, 1500.0, 2000.0]
 

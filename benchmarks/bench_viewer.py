@@ -31,7 +31,6 @@ import numpy as np
 import hexkit as hk
 from hexkit.model.kinematics import pose_from_offset
 from hexkit.sim.scenarios import get_scenario
-
 from hexkit.viewer.headless import browser_problems, launch, open_viewer_page
 
 
@@ -115,7 +114,7 @@ def bench_browser(hexapod, seconds: float, scenario: str) -> dict:
     from playwright.sync_api import sync_playwright
 
     from hexkit.viewer.live import LiveViewer
-    from hexkit.viewer.runner import RunnerSettings
+    from hexkit.viewer.state import RunnerSettings
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     viewer = LiveViewer(server, hexapod, RunnerSettings(scenario=scenario))

@@ -14,7 +14,7 @@ This namespace holds the names a user's script needs; everything else lives in i
 from __future__ import annotations
 
 from ._lazy import attach
-from ._version import __version__
+from ._version import __version__ as __version__
 
 __getattr__, __dir__, __all__ = attach(__name__, {
     # errors

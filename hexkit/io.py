@@ -26,9 +26,20 @@ from typing import Iterator
 
 from .errors import OutputError, ParameterError, WriteError
 
-__all__ = ["FIGURE_FORMATS", "MIN_FREE_BYTES", "OutputError", "WriteError", "atomic_write", "check_outputs",
-           "figure_format", "is_stdout_error", "json_ready", "provenance", "save_figure", "save_npz", "write_json",
-           "write_text"]
+__all__ = [
+    "FIGURE_FORMATS",
+    "MIN_FREE_BYTES",
+    "atomic_write",
+    "check_outputs",
+    "figure_format",
+    "is_stdout_error",
+    "json_ready",
+    "provenance",
+    "save_figure",
+    "save_npz",
+    "write_json",
+    "write_text",
+]
 
 # What matplotlib's Agg, PDF, PS, SVG and PGF backends write (FigureCanvasBase.get_supported_filetypes()
 # of matplotlib 3.8-3.10); a static list so that checking an option does not import matplotlib.

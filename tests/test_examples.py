@@ -22,8 +22,8 @@ def test_conditioning_example_matches_the_analysis_module():
     """Example 01's hand-computed margin at neutral equals hexkit.studies.robustness's rho for the
     set-point platform-only G_n (a second implementation), and cond(G) grows with heave."""
     from hexkit import load
-    from hexkit.studies.workspace import sample_workspace
     from hexkit.studies.robustness import Nominal, margin_map
+    from hexkit.studies.workspace import sample_workspace
 
     rows = _load("01_conditioning_along_heave").main(points=5)
     z, cond, _, rho = np.array(rows).T

@@ -170,8 +170,8 @@ def paper_rep():
 @pytest.fixture
 def fast_paper(monkeypatch, paper_rep):
     """hexkit paper with the cached runs and one-byte figures (the manifest logic is under test)."""
-    import hexkit.studies.paper
     import hexkit.report.figures
+    import hexkit.studies.paper
 
     monkeypatch.setattr(hexkit.studies.paper, "reproduce_paper", lambda *a, **k: paper_rep)
     monkeypatch.setattr(hexkit.report.outputs, "_draw_all", lambda jobs, workers: [hexkit.report.outputs._draw(j) for j in jobs])
@@ -444,7 +444,7 @@ def test_arbitrary_bytes_give_a_reference_error_or_data(tmp_path, blob):
 def test_bad_case_file_is_reported_moved_aside_and_recomputed(tmp_path, capsys):
     """A truncated case file is moved to <key>.json.bad-*, named in one warning line, and the case
     is computed again (exit 0)."""
-    from hexkit.studies.sweeps import plan_sweep
+    from hexkit.studies.plan import plan_sweep
 
     argv = ["sweep", "--scenario", "paper-nominal", "--axis", "rate_hz", "--values", "500", "--duration", "0.02",
             "--workers", "0", "--out", str(tmp_path), "--no-progress"]
@@ -465,8 +465,8 @@ def test_bad_case_file_is_reported_moved_aside_and_recomputed(tmp_path, capsys):
 
 def test_stale_claim_of_a_dead_process_is_taken_over(tmp_path):
     """A claim left by a killed sweep (its pid no longer runs) does not block the case."""
+    from hexkit.studies.plan import plan_sweep
     from hexkit.studies.store import ResultStore
-    from hexkit.studies.sweeps import plan_sweep
 
     case = plan_sweep("paper-nominal", "rate_hz", [500.0], 0.02).cases[0]
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
@@ -574,7 +574,7 @@ class _LosingExecutor:
         return fut
 
     def health(self):
-        from hexkit.studies.sweeps import SchedulerLostError
+        from hexkit.studies.executors import SchedulerLostError
 
         if self.n >= 2:
             raise SchedulerLostError("lost the Dask scheduler at tcp://test:1 (client closed)")
@@ -586,7 +586,8 @@ class _LosingExecutor:
 def test_lost_scheduler_stops_the_sweep_and_keeps_the_store(tmp_path):
     """When the cluster goes away mid-sweep, run_sweep raises SchedulerLostError (exit code 1)
     instead of waiting forever or failing every case, and the finished case stays stored."""
-    from hexkit.studies.sweeps import SchedulerLostError, run_sweep
+    from hexkit.studies.executors import SchedulerLostError
+    from hexkit.studies.sweeps import run_sweep
 
     with pytest.raises(SchedulerLostError, match="lost the Dask scheduler") as info:
         run_sweep("paper-nominal", "rate_hz", [500.0, 600.0], 0.02, out=tmp_path, executor=_LosingExecutor())

@@ -29,10 +29,59 @@ import math
 
 import numpy as np
 
-from .tree import _quaternion_xyzw, _rotation, _solve_pivot, fk_newton, njit, spd_solve
-from .loop_parts import CF_ACT_LIMIT, CF_ACT_RATE, CF_ACT_TAU, CF_CTRL_LIMIT, CF_CTRL_RATE, CF_CTRL_TAU, CF_DIVERGENCE, CF_DT, CF_FK_TOL, CF_HYD_AREA, CF_KD, CF_KI, CF_KP, CF_QUANT, CI_ACTUATOR, CI_CONTROLLER, CI_DELAY, CI_F0_DELAY, CI_F0_END, CI_F0_FILTER, CI_F0_MODEL, CI_F0_WINDOW, CI_FEEDFORWARD, CI_FORCE_LIMIT, CI_G_MODEL, CI_G_SOURCE, CI_HYD_FF, CI_NOISE, CI_PID_FF, CI_SAME_GEOMETRY, CI_SENSOR_FILTER, CI_SENSOR_TRUE, CI_SUBSTEPS, CI_VELOCITY_LIMIT, biquad, clip, coupled_rk4, derivative, gap, lag_at, lag_interval, place, placed_gap, platform_mass, rk4, tree, virtual_control, work
+from .loop_parts import (
+    CF_ACT_LIMIT,
+    CF_ACT_RATE,
+    CF_ACT_TAU,
+    CF_CTRL_LIMIT,
+    CF_CTRL_RATE,
+    CF_CTRL_TAU,
+    CF_DIVERGENCE,
+    CF_DT,
+    CF_FK_TOL,
+    CF_HYD_AREA,
+    CF_KD,
+    CF_KI,
+    CF_KP,
+    CF_QUANT,
+    CI_ACTUATOR,
+    CI_CONTROLLER,
+    CI_DELAY,
+    CI_F0_DELAY,
+    CI_F0_END,
+    CI_F0_FILTER,
+    CI_F0_MODEL,
+    CI_F0_WINDOW,
+    CI_FEEDFORWARD,
+    CI_FORCE_LIMIT,
+    CI_G_MODEL,
+    CI_G_SOURCE,
+    CI_HYD_FF,
+    CI_NOISE,
+    CI_PID_FF,
+    CI_SAME_GEOMETRY,
+    CI_SENSOR_FILTER,
+    CI_SENSOR_TRUE,
+    CI_SUBSTEPS,
+    CI_VELOCITY_LIMIT,
+    biquad,
+    clip,
+    coupled_rk4,
+    derivative,
+    gap,
+    lag_at,
+    lag_interval,
+    place,
+    placed_gap,
+    platform_mass,
+    rk4,
+    tree,
+    virtual_control,
+    work,
+)
 from .packed import _unpack, effectiveness_of
 from .reduced import _reduced_mass
+from .tree import _quaternion_xyzw, _rotation, _solve_pivot, fk_newton, njit, spd_solve
 
 __all__ = ["run_loop"]
 

@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from .tree import njit, tree_map
 from .reduced import _placements, closure_gap, reduced_derivative, reduced_rk4
+from .tree import njit, tree_map
 
 # Status codes of run_loop (hexkit.sim.engine turns them into DivergenceError messages).
 STATUS = {0: "ok", 1: "stroke", 2: "non-finite state", 3: "leg error", 4: "G_n not positive definite",

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .tree import cholesky, njit, tree_map
 from .reduced import JOINT_CODES, _placements, closure_gap, reduced_derivative, reduced_rk4
+from .tree import cholesky, njit, tree_map
 
 __all__ = ["JointTable", "effectiveness_of", "pack", "packed_eval", "same_geometry"]
 

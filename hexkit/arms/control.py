@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.protocol import LoopGains, ReferenceSample
-from ..errors import ParameterError, UnknownOptionError
 from ..devices.sensors import LegSensor, Measurement, SensorParams
+from ..errors import ParameterError, UnknownOptionError
 from ..validate import finite_array
 from .robots import mass_matrix
 

@@ -101,9 +101,9 @@ def robot_report(name: str, n: int = 1000, seed: int = 0, hexapod=None) -> Robot
     """
     import time
 
-    from ..studies.workspace import conditioning_map, random_offsets, sample_workspace
     from ..model.loader import load
     from ..studies.pose_sets import DEFAULT_RANGES, parse_range
+    from ..studies.workspace import conditioning_map, random_offsets, sample_workspace
     from . import ROBOTS, serial_conditioning
 
     start = time.perf_counter()

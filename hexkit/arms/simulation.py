@@ -17,8 +17,8 @@ from typing import Sequence
 import numpy as np
 
 from ..control.protocol import LoopGains
-from ..errors import ParameterError
 from ..devices.sensors import SensorParams
+from ..errors import ParameterError
 from ..validate import limited, number
 from .control import JointSines, SerialComputedTorqueController, SerialIndiController, joint_sensor
 from .robots import add_payload, load_serial_robot, scale_inertias

@@ -24,8 +24,8 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..studies.budget import budget_scenarios, error_budget
     from ..io import check_outputs, write_json
+    from ..studies.budget import budget_scenarios, error_budget
 
     check_executor_options(args)
     check_outputs(("--json", args.json, "file"), ("--plot", args.plot, "figure"))

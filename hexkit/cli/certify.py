@@ -11,8 +11,8 @@ failed (its points are null; the rest is still written), 2 on bad input.
 
 from __future__ import annotations
 
-from ._executors import add_executor_options, check_executor_options, open_executor
 from ..io import check_outputs, cli_parameters, provenance, write_json
+from ._executors import add_executor_options, check_executor_options, open_executor
 
 
 def add_parser(sub) -> None:
@@ -30,9 +30,9 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from ..model.loader import load
     from ..report.outputs import write_certification
-    from ..studies.motion_tests import certify
-    from ..sim.scenarios import get_scenario
     from ..report.tables import certify_table
+    from ..sim.scenarios import get_scenario
+    from ..studies.motion_tests import certify
 
     check_executor_options(args)
     check_outputs(("--json", args.json, "file"), ("--outdir", args.outdir, "dir"))

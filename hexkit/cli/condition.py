@@ -16,8 +16,8 @@ from __future__ import annotations
 import dataclasses
 import time
 
-from ..progress import progress_bar
 from ..io import check_outputs, cli_parameters, write_json, wrote
+from ..progress import progress_bar
 
 
 def add_parser(sub) -> None:

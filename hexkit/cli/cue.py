@@ -36,11 +36,11 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..motion import washout as cueing
     from ..errors import ParameterError
     from ..model.loader import load
-    from ..sim.scenarios import get_scenario
+    from ..motion import washout as cueing
     from ..report.tables import stroke_table
+    from ..sim.scenarios import get_scenario
 
     check_outputs(("--out", args.out, "file"), ("--json", args.json, "file"), ("--plot", args.plot, "figure"),
                   ("--run-out", args.run_out, "file"))

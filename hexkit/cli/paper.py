@@ -9,8 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..progress import progress_bar
 from ..io import check_outputs, cli_parameters, write_json
+from ..progress import progress_bar
 
 
 def add_parser(sub) -> None:

@@ -42,9 +42,9 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from ..model.loader import load
+    from ..report.tables import run_table
     from ..sim.overrides import apply_overrides
     from ..sim.scenarios import get_scenario
-    from ..report.tables import run_table
     from ..validate import name
 
     check_outputs(("--json", args.json, "file"), ("--out", args.out, "file"), ("--plot", args.plot, "figure"))

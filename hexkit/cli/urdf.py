@@ -12,8 +12,8 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..model.urdf import generate_urdf, write_urdf
     from ..io import check_outputs, wrote
+    from ..model.urdf import generate_urdf, write_urdf
 
     if args.out is None:
         sys.stdout.write(generate_urdf())

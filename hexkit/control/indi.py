@@ -44,17 +44,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..devices.actuators import ActuatorParams, LagActuator
 from .._kernel.tree import spd_solve
-from ..errors import ParameterError, SingularPoseError, UnknownOptionError
+from ..devices.actuators import ActuatorParams, LagActuator
 from ..devices.filters import ButterworthLowPass
+from ..devices.sensors import SensorParams
+from ..errors import ParameterError, SingularPoseError, UnknownOptionError
 from ..model.kinematics import Pose
 from ..model.loader import HexapodModel
-from .nominal import G_MODELS, G_SOURCES, NominalG  # the G_n options live in hexkit.control.nominal
-from ..devices.sensors import SensorParams
+from .nominal import NominalG  # the G_n options live in hexkit.control.nominal
 from .protocol import LoopGains
 
-__all__ = ["F0_TIMINGS", "G_MODELS", "G_SOURCES", "IndiController", "resolve_f0"]
+__all__ = ["F0_TIMINGS", "IndiController", "resolve_f0"]
 
 F0_TIMINGS = ("aligned", "last")
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.dynamics import ReducedDynamics
 from ..errors import SingularPoseError
+from ..model.dynamics import ReducedDynamics
 from ..model.kinematics import Pose, Twist, forward_kinematics, inverse_kinematics, leg_jacobian
 from ..model.loader import HexapodModel
 from .protocol import LoopGains

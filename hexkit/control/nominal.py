@@ -18,6 +18,7 @@ G_n = H^T M_n^-1 H (Eq. 18) with M_n the nominal Cartesian mass:
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 import numpy as np
 
 from ..errors import UnknownOptionError

@@ -12,14 +12,14 @@ import math
 
 import numpy as np
 
+from ..errors import SingularPoseError
 from ..model.dynamics import ReducedDynamics
 from ..model.effectiveness import effectiveness_pinocchio
-from ..errors import SingularPoseError
 from ..model.kinematics import Pose, Twist
 from ..model.loader import HexapodModel
 from .protocol import PidGains  # defined with the other gains, where it imports light
 
-__all__ = ["PidController", "PidGains"]
+__all__ = ["PidController"]
 
 
 class PidController:

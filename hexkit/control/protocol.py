@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
-from ..errors import UnknownOptionError
 from ..devices.sensors import Measurement
+from ..errors import UnknownOptionError
 
 if TYPE_CHECKING:  # annotations only; kinematics loads Pinocchio
     from ..model.kinematics import Pose

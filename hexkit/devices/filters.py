@@ -17,7 +17,6 @@ independent reference).
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from ..errors import ParameterError

@@ -28,7 +28,14 @@ from .loader import HexapodModel
 from .params import FrictionParams
 from .state import OMEGA, POSITION, QUATERNION, VELOCITY, normalise_quaternion
 
-__all__ = ["ConstrainedDynamics", "PLANTS", "PlantAcceleration", "ReducedDynamics", "make_plant", "state_from_pose", "state_to_pose_twist"]
+__all__ = [
+    "ConstrainedDynamics",
+    "PlantAcceleration",
+    "ReducedDynamics",
+    "make_plant",
+    "state_from_pose",
+    "state_to_pose_twist",
+]
 
 
 from ..choices import PLANTS  # noqa: E402 (the names live where scenarios import them light)

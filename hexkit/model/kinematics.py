@@ -19,7 +19,7 @@ from .._kernel.fastmath import cross_rows, skew
 from .._kernel.tree import fk_newton, pose_defect, tree_state
 from ..errors import ConvergenceError, ParameterError, SingularPoseError, StrokeError
 from .loader import HexapodModel
-from .rotations import euler_to_rotation, rotation_to_euler  # re-exported: the convention lives there
+from .rotations import euler_to_rotation  # re-exported: the convention lives there
 
 __all__ = [
     "ForwardKinematicsResult",
@@ -28,7 +28,6 @@ __all__ = [
     "Twist",
     "checked_pose",
     "configuration",
-    "euler_to_rotation",
     "forward_kinematics",
     "inverse_kinematics",
     "leg_jacobian",
@@ -36,7 +35,6 @@ __all__ = [
     "platform_state",
     "pose_from_configuration",
     "pose_from_offset",
-    "rotation_to_euler",
 ]
 
 

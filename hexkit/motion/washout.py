@@ -41,13 +41,21 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .aircraft import _FLIP, AircraftMotion, CueInputError
 from ..errors import ParameterError, StrokeError
 from ..model.rotations import euler_to_rotation
 from ..validate import finite_array, number
+from .aircraft import _FLIP, AircraftMotion
 
-__all__ = ["AircraftMotion", "CueInputError", "CueResult", "HeadCues", "WashoutParams", "commanded_head_cues",
-           "cue_extras", "head_cues", "head_cues_from_result", "washout"]
+__all__ = [
+    "CueResult",
+    "HeadCues",
+    "WashoutParams",
+    "commanded_head_cues",
+    "cue_extras",
+    "head_cues",
+    "head_cues_from_result",
+    "washout",
+]
 
 
 @dataclass(frozen=True)
@@ -331,7 +339,7 @@ def commanded_head_cues(cue: CueResult, hexapod, params: WashoutParams = Washout
 
 
 def cue_extras(motion, result, params: WashoutParams = WashoutParams()) -> dict:
-    """The cues of a simulated cueing run as :attr:`hexkit.sim.simulation.SimResult.extras`, one row
+    """The cues of a simulated cueing run as :attr:`hexkit.sim.results.SimResult.extras`, one row
     per sample of ``result``, body axes z-down at the pilot's head: ``cue_aircraft_specific_force``
     and ``cue_aircraft_rate`` (the aircraft's, interpolated to the run's times) and
     ``cue_platform_specific_force`` and ``cue_platform_rate`` (what the simulated platform

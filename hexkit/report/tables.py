@@ -19,8 +19,8 @@ def _rule(head: str) -> list[str]:
 
 
 def run_table(summaries: list[dict]) -> str:
-    """Of :meth:`hexkit.sim.simulation.SimResult.summary` dicts, with any saturation notes."""
-    from ..sim.simulation import saturation_notes
+    """Of :meth:`hexkit.sim.results.SimResult.summary` dicts, with any saturation notes."""
+    from ..sim.results import saturation_notes
 
     lines = _rule(f"{'scenario':<20} {'max err [mm]':>12} {'rms err [mm]':>12} {'max F [kN]':>10} {'closure [m]':>11} "
                   f"{'wall [s]':>8}  status")

@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..devices.actuators import GL_NODES, GL_WEIGHTS, HydraulicActuator, IdealActuator, IntervalForces, LagActuator
 from ..control import IndiController, NdiController, PidController
-from ..control.protocol import FEEDFORWARDS
-from ..errors import ConvergenceError, DivergenceError, StrokeError
 from ..control.nominal import G_SOURCES
+from ..control.protocol import FEEDFORWARDS
+from ..devices.actuators import GL_NODES, GL_WEIGHTS, HydraulicActuator, IdealActuator, IntervalForces, LagActuator
+from ..errors import ConvergenceError, DivergenceError, StrokeError
 from ..model.state import OMEGA, POSITION, QUATERNION, SIZE, VELOCITY
 
 __all__ = ["ENGINES", "SEGMENT", "CompiledLoop", "unsupported"]

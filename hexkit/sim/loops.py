@@ -58,10 +58,10 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Callable
 
-from ..devices.actuators import ActuatorParams
 from ..control import LoopGains
-from ..model.params import FrictionParams
+from ..devices.actuators import ActuatorParams
 from ..devices.sensors import SensorParams
+from ..model.params import FrictionParams
 from ..motion.trajectories import FadeIn
 
 __all__ = ["FACTORS", "Factor", "SRS_LOOP", "SrsLoop", "srs_like"]

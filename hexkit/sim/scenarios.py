@@ -21,16 +21,17 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from ..choices import PLANTS, STARTS
+from ..control import LoopGains, PidGains
+from ..control.nominal import NominalG
+
 # Light imports only (numpy, no Pinocchio / numba / scipy): the presets below are built on import,
 # and `hexkit scenarios` lists them in a fraction of a second. The controllers and the simulation
 # are imported by the functions that build them.
 from ..devices.actuators import ActuatorParams
-from ..choices import PLANTS, STARTS
-from ..control import LoopGains, PidGains
-from ..errors import ParameterError, UnknownOptionError
-from ..control.nominal import NominalG
-from ..model.params import FrictionParams
 from ..devices.sensors import SensorParams
+from ..errors import ParameterError, UnknownOptionError
+from ..model.params import FrictionParams
 from ..motion.trajectories import Circle, Trajectory
 
 if TYPE_CHECKING:

@@ -40,18 +40,18 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..devices.actuators import ActuatorParams, make_actuator
 from ..control.protocol import Controller, ReferenceSample
-from ..model.dynamics import ConstrainedDynamics, make_plant, state_from_pose, state_to_pose_twist
+from ..devices.actuators import ActuatorParams, make_actuator
+from ..devices.sensors import LegSensor, SensorParams
 from ..errors import DivergenceError, HexkitError, ParameterError, StrokeError, UnknownOptionError
+from ..model.dynamics import ConstrainedDynamics, make_plant, state_from_pose, state_to_pose_twist
 from ..model.kinematics import Pose, Twist, configuration, inverse_kinematics, leg_jacobian
 from ..model.loader import HexapodModel
 from ..model.params import FrictionParams
-from .results import _ARRAYS, SimResult, log_state, new_log, saturation_notes  # noqa: F401  (re-exported)
-from ..devices.sensors import LegSensor, SensorParams
 from ..motion.trajectories import Trajectory, leg_reference, platform_reference, sample_leg_reference
+from .results import _ARRAYS, SimResult, log_state, new_log, saturation_notes  # noqa: F401  (re-exported)
 
-__all__ = ["STARTS", "Sample", "SimResult", "Simulation", "saturation_notes"]
+__all__ = ["Sample", "Simulation"]
 
 from ..choices import STARTS  # noqa: E402 (the names live where scenarios import them light)
 

@@ -160,9 +160,9 @@ def evaluate_set(hexapod, name: str, workspace, source, nominals, mass_scale: fl
     Raises:
         WorkspaceError: no pose of the set is reachable.
     """
-    from .workspace import Workspace, WorkspaceError, conditioning_map
     from ..control.nominal import NominalG
     from .robustness import margin_map
+    from .workspace import Workspace, WorkspaceError, conditioning_map
 
     ok = np.flatnonzero(workspace.reachable)
     n = len(workspace.offsets)
@@ -185,7 +185,7 @@ def evaluate_set(hexapod, name: str, workspace, source, nominals, mass_scale: fl
 
 
 def _fmt_offset(off) -> str:
-    from .workspace import DOFS
+    from ..choices import DOFS
 
     parts = [f"{d}={x:+.3f} m" if i < 3 else f"{d}={math.degrees(x):+.1f} deg"
              for i, (d, x) in enumerate(zip(DOFS, off)) if x != 0]
@@ -304,8 +304,9 @@ class ConditionReport:
 
     def write_csv(self, path) -> None:
         """One row per pose, the neutral pose first (columns in the module docstring), atomically."""
-        from .workspace import DOFS, UNITS
+        from ..choices import DOFS
         from ..io import atomic_write
+        from .workspace import UNITS
 
         keys = ("rho_true", "rho_sync", "rho_loop_true", "rho_loop_sync")
         bounds = ("k_lower_loop_true", "k_upper_loop_true", "k_lower_loop_sync", "k_upper_loop_sync")
@@ -340,13 +341,13 @@ def condition_report(hexapod=None, sets=None, nominal: str = "setpoint-platform"
     """
     import time
 
-    from .workspace import reach_limits, sample_workspace
     from ..control.protocol import LoopGains
     from ..errors import UnknownOptionError
     from ..model.loader import load
+    from ..validate import limited
     from .pose_sets import pose_sets
     from .robustness import NOMINALS, SCHEMES
-    from ..validate import limited
+    from .workspace import reach_limits, sample_workspace
 
     if nominal not in NOMINALS:
         raise UnknownOptionError("nominal G_n", nominal, NOMINALS)

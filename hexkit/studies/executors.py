@@ -110,7 +110,7 @@ def run_case(scenario, duration: float, version: str | None = None, model=None) 
 
 
 def run_case_result(scenario, duration: float, version: str | None = None, model=None):
-    """Like :func:`run_case`, but the whole :class:`hexkit.sim.simulation.SimResult` (for figures)."""
+    """Like :func:`run_case`, but the whole :class:`hexkit.sim.results.SimResult` (for figures)."""
     _check_version(version)
     return scenario.simulation(_model(model)).run(duration)
 
@@ -264,7 +264,7 @@ def outcomes(jobs: dict, executor: Executor | None = None, workers: int | None =
         workers: Without ``executor``: 0 runs here; N uses :func:`shared_pool` of N processes;
             None uses the pool of one process per CPU, except for a plan that is too small to
             pay for starting it (:func:`_small`). A model only this process has runs here.
-        full: Yield whole :class:`hexkit.sim.simulation.SimResult` objects instead of summaries.
+        full: Yield whole :class:`hexkit.sim.results.SimResult` objects instead of summaries.
         hexapod: The model object to use for cases run in this process.
     """
     fn = run_case_result if full else run_case

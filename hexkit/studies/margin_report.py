@@ -103,9 +103,9 @@ def verify_options(scheme: str = "both", side: str = "both", bisect_tol: float |
         UnknownOptionError: an unknown scheme or side. ParameterError: a bad tolerance or duration.
     """
     from ..errors import UnknownOptionError
+    from ..validate import number
     from .margin_study import SIDES
     from .robustness import SCHEMES
-    from ..validate import number
 
     chosen = []
     for given, valid, what in ((scheme, SCHEMES, "--verify-scheme"), (side, SIDES, "--verify-side")):

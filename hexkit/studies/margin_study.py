@@ -26,13 +26,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .workspace import sample_workspace
+from ..control.nominal import NominalG
+from ..devices.sensors import SensorParams
 from ..errors import ParameterError, UnknownOptionError
 from ..model.loader import HexapodModel
-from ..control.nominal import NominalG
-from .robustness import _check_scheme, margin_map
 from ..sim.scenarios import Scenario, get_scenario
-from ..devices.sensors import SensorParams
+from .robustness import _check_scheme, margin_map
+from .workspace import sample_workspace
 
 __all__ = [
     "BoundaryCheck",

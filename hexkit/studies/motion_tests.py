@@ -275,8 +275,8 @@ def _amplitude(dof_index: int, frequency: float, limits: dict) -> float:
 
 def plan_cases(scenario, hexapod, frequencies=FREQUENCIES_HZ, quick: bool = False, dofs=DOFS):
     """The scenarios (one per DOF and frequency, one acceleration step per DOF) and their cases."""
-    from .workspace import reach_limits
     from ..motion.trajectories import FadeIn, Sine
+    from .workspace import reach_limits
 
     limits = reach_limits(hexapod, tol=1e-6)
     cases, scenarios = [], []

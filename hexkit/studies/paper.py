@@ -17,7 +17,6 @@ run listed and this one did not write are removed before the new manifest appear
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable, Sequence
 
 from ..errors import HexkitError, UnknownOptionError
@@ -55,7 +54,7 @@ class PaperPair:
     Attributes:
         name: The ideal-loop scenario (e.g. "paper-nominal"). srs_name: its SRS-like twin.
         figure: The paper figure it reproduces ("" for baselines).
-        ideal, srs: :class:`hexkit.sim.simulation.SimResult` of each loop (srs None for a scenario
+        ideal, srs: :class:`hexkit.sim.results.SimResult` of each loop (srs None for a scenario
             without an SRS-like twin).
     """
 
@@ -157,7 +156,7 @@ def reading(result, loop: str) -> str:
             why = {"indi": f"{why}; the mass mismatch adds {_SRS_MASS_INDI}", "ndi": _SRS_MASS_NDI}.get(kind, why)
     else:
         why = _IDEAL_MASS if (kind == "ndi" and sc.mass_scale != 1.0) else _IDEAL[kind]
-    from ..sim.simulation import saturation_notes
+    from ..sim.results import saturation_notes
 
     notes = saturation_notes(s)
     return f"{head}: {why}" + ("".join(f"; {n}" for n in notes))
@@ -208,7 +207,8 @@ def reproduce_paper(duration: float = 10.0, scenarios: Sequence[str] | None = No
 
     from ..progress import InlineExecutor, ReportingExecutor, progress_bar
     from ..sim.scenarios import SCENARIOS, SRS_TWIN
-    from .sweeps import local_executor, map_scenarios
+    from .executors import local_executor
+    from .sweeps import map_scenarios
 
     plan = paper_plan(scenarios, extra)
     with contextlib.ExitStack() as stack:

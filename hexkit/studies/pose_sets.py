@@ -83,7 +83,8 @@ class RandomSet:
 
 def _dof(token: str) -> tuple[str, float]:
     """DOF name and the factor to SI: "yaw_deg" -> ("yaw", pi / 180)."""
-    from .workspace import DOFS, dof_index
+    from ..choices import DOFS
+    from .workspace import dof_index
 
     name, scale = token.strip(), 1.0
     if name.endswith("_deg"):

@@ -2,7 +2,7 @@
 
 Each study is a plan of named scenarios on the study engine (:mod:`hexkit.studies.sweeps`: local
 processes by default, in-process with ``workers=0``, or any executor). It runs one simulation
-per value, from a copy of the scenario with one thing changed, and returns the JSON summary of :meth:`hexkit.sim.simulation.SimResult.summary` per run, plus the
+per value, from a copy of the scenario with one thing changed, and returns the JSON summary of :meth:`hexkit.sim.results.SimResult.summary` per run, plus the
 value and ``meets_2mm`` (the paper's max leg error bound, 2e-3 m, met over the whole run without
 divergence). A value the scenario cannot take (e.g. a filter cut-off above the Nyquist frequency
 of a low control rate) gives an entry with ``"error"`` instead of failing the whole study.
@@ -23,8 +23,15 @@ from ..errors import HexkitError, ParameterError
 from ..model.loader import HexapodModel
 from ..sim.scenarios import Scenario
 
-__all__ = ["PAPER_BOUND_M", "SYNC_VARIANTS", "actuator_mismatch_study", "predicted_rate_limit", "rate_study",
-           "sampled_loop_radius", "scenario_study", "synchronisation_study"]
+__all__ = [
+    "SYNC_VARIANTS",
+    "actuator_mismatch_study",
+    "predicted_rate_limit",
+    "rate_study",
+    "sampled_loop_radius",
+    "scenario_study",
+    "synchronisation_study",
+]
 
 from .paper import PAPER_BOUND_M  # noqa: E402  (one definition, re-exported here)
 

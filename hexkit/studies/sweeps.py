@@ -39,15 +39,12 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from ..errors import HexkitError, ParameterError
-from .executors import Job, SchedulerError, SchedulerLostError, dask_executor, local_executor, model_spec, outcomes, run_case, run_case_result, shared_pool
-from .plan import AXES, Axis, SweepCase, SweepPlan, get_axis, plan_scenarios, plan_sweep, scenario_fingerprint
-from .sweep_results import SweepResult, format_table, plot_sweep
+from .executors import Job, model_spec, outcomes
+from .plan import SweepPlan, plan_sweep
 from .store import ResultStore
+from .sweep_results import SweepResult
 
-__all__ = ["AXES", "Axis", "ResultStore", "SchedulerError", "SchedulerLostError", "SweepCase", "SweepPlan",
-           "SweepResult", "dask_executor", "format_table", "get_axis", "local_executor", "map_scenarios",
-           "plan_scenarios", "plan_sweep", "plot_sweep", "run_case", "run_case_result", "run_plan", "run_sweep",
-           "scenario_fingerprint", "shared_pool"]
+__all__ = ["map_scenarios", "run_plan", "run_sweep"]
 
 _CLAIM_POLL_S = 0.5  # how often a sweep looks for cases another sweep on the store is computing [s]
 
@@ -167,7 +164,7 @@ def map_scenarios(scenarios: Sequence, duration: float | None = None, executor: 
     Args:
         scenarios: :class:`hexkit.sim.scenarios.Scenario` objects.
         duration: Run length [s] (None: each scenario's own).
-        full: Return :class:`hexkit.sim.simulation.SimResult` objects instead of summaries.
+        full: Return :class:`hexkit.sim.results.SimResult` objects instead of summaries.
         progress: A tqdm bar with this label (None: none).
 
     Returns:

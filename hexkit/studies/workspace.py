@@ -30,17 +30,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .._kernel.fastmath import skew
-from ..errors import HexkitError, ParameterError, SingularPoseError, UnknownOptionError
-from ..validate import MAX_POSES, integer, number
+from ..errors import HexkitError, ParameterError, UnknownOptionError
+from ..model.batch import batch_kinematics, cartesian_mass_batch, effectiveness_batch
 from ..model.loader import HexapodModel
-from ..model.batch import BatchKinematics, batch_kinematics, cartesian_mass_batch, effectiveness_batch, platform_mass_batch
 from ..model.newton_euler import MassProperties
-from ..model.rotations import euler_to_rotation
+from ..validate import MAX_POSES, integer, number
 
 __all__ = [
     "ConditioningMap",
-    "DOFS",
     "UNITS",
     "Workspace",
     "WorkspaceError",
@@ -54,6 +51,7 @@ __all__ = [
 ]
 
 from ..choices import DOFS  # noqa: E402 (light, for the trajectories and scenarios)
+
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 
 

@@ -100,8 +100,7 @@ def serve(args, ready: threading.Event | None = None, stop: threading.Event | No
     visuals = load_visuals(hexapod)
     result = None
     if args.replay:
-        from ..sim.simulation import SimResult
-
+        from ..sim.results import SimResult
         from .replay import check_result
 
         result = SimResult.load(args.replay)
@@ -111,11 +110,10 @@ def serve(args, ready: threading.Event | None = None, stop: threading.Event | No
 
     import viser
 
+    from .guard import guarded_server, is_loopback
     from .live import LiveViewer
     from .replay import ReplayViewer
-    from .runner import RunnerSettings
-
-    from .guard import guarded_server, is_loopback
+    from .state import RunnerSettings
 
     if not is_loopback(args.host):
         print(f"hexkit viewer: warning: listening on {args.host}, reachable from other machines on the network; "

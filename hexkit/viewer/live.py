@@ -27,10 +27,11 @@ from ..sim.scenarios import SCENARIOS, get_scenario
 from .inputs import CheckedNumber, ProgrammaticWrites
 from .panels import fmt, legs_markdown, notify_all, pose_markdown, readouts_markdown
 from .presets import TRAJECTORIES, mass_scale_range, speed_range
-from .runner import RunnerSettings, SimulationRunner
-from .shell import ViewerShell, setup_scene
+from .runner import SimulationRunner
+from .shell import ViewerShell
+from .state import RunnerSettings
 
-__all__ = ["LiveViewer", "setup_scene"]
+__all__ = ["LiveViewer"]
 
 
 class LiveViewer(ViewerShell):

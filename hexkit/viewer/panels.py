@@ -11,7 +11,8 @@ import math
 
 import numpy as np
 
-from ..model.kinematics import Pose, rotation_to_euler
+from ..model.kinematics import Pose
+from ..model.rotations import rotation_to_euler
 
 __all__ = ["CUE_KEYS", "LEG_COLOURS", "CuePlotPanel", "PlotPanel", "fmt", "legs_markdown", "notify_all", "pose_markdown", "readouts_markdown"]
 

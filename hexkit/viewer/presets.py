@@ -9,9 +9,9 @@ import dataclasses
 import math
 from typing import NamedTuple
 
-from ..sim.scenarios import SCENARIOS
 from ..devices.sensors import SensorParams
 from ..motion.trajectories import Circle, FilteredStep, Sine
+from ..sim.scenarios import SCENARIOS
 
 __all__ = [
     "NOISE",

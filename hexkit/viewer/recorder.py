@@ -1,5 +1,5 @@
 """:class:`RunRecorder`: the last seconds of a live run in fixed-size ring buffers, turned into a
-:class:`hexkit.sim.simulation.SimResult` (the rows of ``hexkit simulate --out``: state at t_k, force
+:class:`hexkit.sim.results.SimResult` (the rows of ``hexkit simulate --out``: state at t_k, force
 held over [t_k, t_k+1)) so that a live run can be saved and replayed.
 
 The buffers are allocated and touched once (so recording never grows the process); a reset
@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..sim.results import LOG_SHAPES
-from ..sim.simulation import Sample, SimResult
+from ..sim.results import LOG_SHAPES, SimResult
+from ..sim.simulation import Sample
 
 __all__ = ["RunRecorder", "sample_of"]
 

@@ -1,4 +1,4 @@
-""":class:`ReplayViewer`: play a saved :class:`hexkit.sim.simulation.SimResult` (``hexkit simulate
+""":class:`ReplayViewer`: play a saved :class:`hexkit.sim.results.SimResult` (``hexkit simulate
 --out``, ``hexkit paper``) in the browser with a time slider.
 
 Row k of a result is the state at t_k and the force held over [t_k, t_k+1). The scene shows the
@@ -21,12 +21,12 @@ import time
 import numpy as np
 import pinocchio as pin
 
+from ..errors import HexkitError
 from ..model.dynamics import ConstrainedDynamics
 from ..model.effectiveness import conditioning, effectiveness_pinocchio
-from ..errors import HexkitError
 from ..model.kinematics import Pose, forward_kinematics
 from ..model.loader import HexapodModel
-from ..sim.simulation import SimResult
+from ..sim.results import SimResult
 from .inputs import CheckedNumber
 from .panels import CuePlotPanel, fmt, legs_markdown, pose_markdown, readouts_markdown
 from .presets import SliderRange, speed_range

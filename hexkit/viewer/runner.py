@@ -42,16 +42,26 @@ from typing import Callable
 
 import numpy as np
 
-from ..sim.engine import unsupported
 from ..errors import DivergenceError, UnknownOptionError
 from ..model.loader import HexapodModel
+from ..sim.engine import unsupported
+from ..sim.results import SimResult
 from ..sim.scenarios import Scenario, get_scenario
-from ..sim.simulation import SimResult, Simulation
+from ..sim.simulation import Simulation
 from .presets import SCENARIO_TRAJECTORY, describe_sensor, has_noise
 from .recorder import RunRecorder, sample_of
-from .state import History, RateWindow, RunnerSettings, Snapshot, resolve_settings, scenario_for, snapshot_of, validate_changes
+from .state import (
+    History,
+    RateWindow,
+    RunnerSettings,
+    Snapshot,
+    resolve_settings,
+    scenario_for,
+    snapshot_of,
+    validate_changes,
+)
 
-__all__ = ["RunnerSettings", "SimulationRunner", "Snapshot"]
+__all__ = ["SimulationRunner"]
 
 
 class SimulationRunner:

@@ -26,8 +26,8 @@ from hexkit.arms import (
 )
 from hexkit.control import LoopGains
 from hexkit.control.protocol import ReferenceSample
-from hexkit.errors import ModelError, ParameterError, UnknownOptionError
 from hexkit.devices.sensors import Measurement, SensorParams
+from hexkit.errors import ModelError, ParameterError, UnknownOptionError
 
 
 @pytest.fixture(scope="module")

@@ -9,16 +9,17 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.signal import lfilter, lfilter_zi
 
-from hexkit.devices.actuators import ActuatorParams, LagActuator
 from hexkit.control import IndiController, LoopGains, ReferenceSample
-from hexkit.model.effectiveness import effectiveness_pinocchio, effectiveness_platform_only
-from hexkit.model.dynamics import ConstrainedDynamics
+from hexkit.devices.actuators import ActuatorParams, LagActuator
 from hexkit.devices.filters import butterworth_coefficients
+from hexkit.devices.sensors import LegSensor, Measurement, SensorParams
+from hexkit.model.dynamics import ConstrainedDynamics
+from hexkit.model.effectiveness import effectiveness_pinocchio, effectiveness_platform_only
 from hexkit.model.kinematics import Pose
 from hexkit.model.newton_euler import MassProperties
 from hexkit.sim.scenarios import SCENARIOS, get_scenario
-from hexkit.devices.sensors import LegSensor, Measurement, SensorParams
-from hexkit.studies.sensitivity import PAPER_BOUND_M, predicted_rate_limit, rate_study, sampled_loop_radius
+from hexkit.studies.paper import PAPER_BOUND_M
+from hexkit.studies.sensitivity import predicted_rate_limit, rate_study, sampled_loop_radius
 
 DT = 1e-3
 

@@ -8,9 +8,9 @@ import pytest
 
 import hexkit as hk
 from hexkit.control import IndiController
-from hexkit.model.dynamics import ConstrainedDynamics
-from hexkit.errors import ParameterError, UnknownOptionError
 from hexkit.control.nominal import STATIC_NOMINALS, NominalG
+from hexkit.errors import ParameterError, UnknownOptionError
+from hexkit.model.dynamics import ConstrainedDynamics
 from hexkit.sim.scenarios import get_scenario
 
 

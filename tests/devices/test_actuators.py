@@ -19,8 +19,8 @@ from hexkit.devices.actuators import (
     make_actuator,
     rk4_coupled,
 )
-from hexkit.model.dynamics import ConstrainedDynamics, state_from_pose
 from hexkit.errors import ParameterError, UnknownOptionError
+from hexkit.model.dynamics import ConstrainedDynamics, state_from_pose
 from hexkit.model.kinematics import Pose
 from hexkit.sim.scenarios import get_scenario
 from hexkit.sim.simulation import Simulation
@@ -259,7 +259,7 @@ def test_simulation_logs_applied_and_commanded_forces(hexapod):
 
 def test_npz_round_trip_keeps_the_commands(hexapod, tmp_path):
     """SimResult.save/load keep F_cmd when present and give None for runs without actuators."""
-    from hexkit.sim.simulation import SimResult
+    from hexkit.sim.results import SimResult
 
     sc = get_scenario("paper-setpoint")
     for act, has in ((ActuatorParams(bandwidth_hz=30.0), True), (None, False)):

@@ -10,8 +10,8 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.signal import lfilter, lfilter_zi
 
-from hexkit.errors import ParameterError
 from hexkit.devices.filters import ButterworthLowPass, butterworth_coefficients
+from hexkit.errors import ParameterError
 
 
 def test_matches_scipy_lfilter_on_random_six_channel_input():

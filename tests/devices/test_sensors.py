@@ -10,11 +10,10 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.signal import lfilter, lfilter_zi
 
-import hexkit as hk
-from hexkit.errors import ParameterError, UnknownOptionError
 from hexkit.devices.sensors import ImuParams, LegSensor, SensorParams
-from hexkit.sim.simulation import Simulation
+from hexkit.errors import ParameterError, UnknownOptionError
 from hexkit.motion.trajectories import Circle
+from hexkit.sim.simulation import Simulation
 
 DT = 1e-3
 L0 = np.array([2.70, 2.71, 2.72, 2.69, 2.705, 2.695])

@@ -13,15 +13,14 @@ import hexkit as hk
 from hexkit.model.kinematics import (
     Pose,
     configuration,
-    euler_to_rotation,
     forward_kinematics,
     inverse_kinematics,
     leg_jacobian,
     leg_velocity_product,
     pose_from_configuration,
     pose_from_offset,
-    rotation_to_euler,
 )
+from hexkit.model.rotations import euler_to_rotation, rotation_to_euler
 
 
 def _moved(pose: Pose, dx: np.ndarray) -> Pose:

@@ -5,16 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import SMALL_OFFSET_RANGE, sample_poses
 
 import hexkit as hk
-from hexkit.model.dynamics import ConstrainedDynamics, ReducedDynamics, make_plant, state_from_pose
 from hexkit.errors import UnknownOptionError
+from hexkit.model.dynamics import ConstrainedDynamics, ReducedDynamics, make_plant, state_from_pose
 from hexkit.model.kinematics import Twist
 from hexkit.model.params import FrictionParams
 from hexkit.sim.scenarios import get_scenario
-from hexkit.sim.simulation import Simulation
-
-from conftest import SMALL_OFFSET_RANGE, sample_poses
 
 
 def _states(hexapod, rng, n, offset_range=None, speed=1.0):

@@ -7,9 +7,16 @@ import pytest
 from numpy.testing import assert_allclose
 
 import hexkit as hk
-from hexkit.model.kinematics import rotation_to_euler
+from hexkit.model.rotations import rotation_to_euler
 from hexkit.motion.trajectories import (
-    Circle, FadeIn, FilteredStep, PoseSeries, Sine, leg_reference, platform_reference, sample_leg_reference,
+    Circle,
+    FadeIn,
+    FilteredStep,
+    PoseSeries,
+    Sine,
+    leg_reference,
+    platform_reference,
+    sample_leg_reference,
 )
 
 TRAJECTORIES = [

@@ -11,8 +11,9 @@ from scipy import signal
 
 import hexkit as hk
 from hexkit.cli import main
-from hexkit.motion.washout import AircraftMotion, WashoutParams, head_cues, washout
 from hexkit.errors import ParameterError
+from hexkit.motion.aircraft import AircraftMotion
+from hexkit.motion.washout import WashoutParams, head_cues, washout
 
 G = 9.81
 
@@ -129,7 +130,7 @@ def test_head_cues_of_a_static_tilt_and_of_a_rotation_about_the_head():
     """Physics and signs of head_cues: a platform pitched nose-up by theta (z-up pitch -theta) at
     rest gives f = (g sin theta, 0, -g cos theta) z-down; a rotation about the head itself gives
     no acceleration at the head (f stays the rotated gravity)."""
-    from hexkit.model.kinematics import euler_to_rotation
+    from hexkit.model.rotations import euler_to_rotation
 
     p = WashoutParams()
     t = np.linspace(0.0, 1.0, 101)

@@ -23,9 +23,9 @@ import numpy as np
 import pytest
 
 from hexkit.devices.actuators import ActuatorParams
+from hexkit.devices.sensors import SensorParams
 from hexkit.errors import ParameterError, UnknownOptionError
 from hexkit.sim.scenarios import get_scenario
-from hexkit.devices.sensors import SensorParams
 from hexkit.sim.simulation import Simulation
 
 

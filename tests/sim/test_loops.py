@@ -11,13 +11,13 @@ import pytest
 from numpy.testing import assert_allclose
 
 from hexkit.control import IndiController, LoopGains, ReferenceSample
+from hexkit.devices.sensors import Measurement
 from hexkit.errors import ParameterError, UnknownOptionError
 from hexkit.model.kinematics import Pose, Twist, inverse_kinematics, leg_jacobian
+from hexkit.motion.trajectories import Circle, FadeIn, Sine
 from hexkit.sim.loops import FACTORS, SRS_LOOP
 from hexkit.sim.scenarios import PAPER_SCENARIOS, SCENARIOS, SRS_SCENARIOS, SRS_TWIN, get_scenario
-from hexkit.devices.sensors import Measurement
 from hexkit.sim.simulation import Simulation
-from hexkit.motion.trajectories import Circle, FadeIn, Sine, platform_reference
 
 
 def test_fade_in_derivatives_match_finite_differences():
@@ -232,8 +232,8 @@ def test_one_sample_delay_costs_leg_speed_times_dt(hexapod):
 def test_saturation_is_reported_in_the_reading(hexapod):
     """A run that hits its force limit says so, with the count, in the paper reading and in
     simulate's notes; one that does not, does not."""
+    from hexkit.sim.results import saturation_notes
     from hexkit.studies.paper import reading
-    from hexkit.sim.simulation import saturation_notes
 
     sc = get_scenario("paper-nominal")
     r = Simulation(hexapod, sc.simulation(hexapod).controller, sc.trajectory, friction=sc.friction,

@@ -10,10 +10,11 @@ from numpy.testing import assert_allclose
 
 import hexkit as hk
 from hexkit.control import IndiController, LoopGains
-from hexkit.sim.scenarios import PAPER_SCENARIOS, get_scenario
 from hexkit.devices.sensors import LegSensor, SensorParams
-from hexkit.sim.simulation import SimResult, Simulation
 from hexkit.motion.trajectories import Circle
+from hexkit.sim.results import SimResult
+from hexkit.sim.scenarios import PAPER_SCENARIOS, get_scenario
+from hexkit.sim.simulation import Simulation
 
 SHORT = 0.6  # [s] long enough for the loop to settle; full 10 s runs are `hexkit paper`
 

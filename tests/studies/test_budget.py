@@ -6,11 +6,10 @@ import json
 
 import pytest
 
-from hexkit.studies.budget import budget_scenarios, error_budget
 from hexkit.cli import main
 from hexkit.errors import UnknownOptionError
 from hexkit.sim.loops import FACTORS
-from hexkit.sim.scenarios import SCENARIOS
+from hexkit.studies.budget import budget_scenarios, error_budget
 
 
 @pytest.mark.parametrize("name", ["srs-nominal", "paper-nominal"])

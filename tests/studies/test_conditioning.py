@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import hexkit as hk
-from hexkit.studies.conditioning import ConditionReport, condition_report
 from hexkit.errors import ParameterError, UnknownOptionError
+from hexkit.studies.conditioning import ConditionReport, condition_report
 from hexkit.studies.pose_sets import GridSlice, RandomSet, parse_grid, parse_range, pose_sets
 
 

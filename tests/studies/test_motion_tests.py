@@ -12,8 +12,8 @@ from scipy import signal
 
 import hexkit as hk
 from hexkit.cli import main
-from hexkit.studies.motion_tests import DOFS, DescribingFunction, dynamic_threshold, measure_sine
 from hexkit.motion.trajectories import FadeIn, Sine
+from hexkit.studies.motion_tests import DOFS, DescribingFunction, dynamic_threshold, measure_sine
 
 
 def _second_order_velocity(t, f, A, wn, zeta, delay_samples):

@@ -22,9 +22,10 @@ import hexkit as hk
 from hexkit.cli import main
 from hexkit.errors import HexkitError, ParameterError, UnknownOptionError
 from hexkit.sim.scenarios import get_scenario
-from hexkit.studies.executors import IN_PROCESS, model_spec
-from hexkit.studies.sweeps import (AXES, SchedulerError, SweepCase, dask_executor, map_scenarios, plan_scenarios, plan_sweep,
-                           plot_sweep, run_case, run_plan, run_sweep, shared_pool)
+from hexkit.studies.executors import IN_PROCESS, SchedulerError, dask_executor, model_spec, run_case, shared_pool
+from hexkit.studies.plan import AXES, SweepCase, plan_scenarios, plan_sweep
+from hexkit.studies.sweep_results import plot_sweep
+from hexkit.studies.sweeps import map_scenarios, run_plan, run_sweep
 
 BASE = "paper-setpoint"
 NUMBERS = ("max_abs_leg_error_m", "rms_leg_error_m", "max_abs_force_N", "steps")

@@ -9,10 +9,16 @@ import pytest
 from numpy.testing import assert_allclose
 
 from hexkit.devices.actuators import ActuatorParams, LagActuator
-from hexkit.studies.robustness import loop_radius
 from hexkit.sim.scenarios import SCENARIOS
-from hexkit.studies.sync_margin import (SyncLoop, _lag_interval, plant_bandwidth_limit, scenario_lambdas, scenario_radius,
-                                sync_loop_radius)
+from hexkit.studies.robustness import loop_radius
+from hexkit.studies.sync_margin import (
+    SyncLoop,
+    _lag_interval,
+    plant_bandwidth_limit,
+    scenario_lambdas,
+    scenario_radius,
+    sync_loop_radius,
+)
 
 
 @pytest.mark.parametrize("lam", [0.3, 0.8, 1.0, 1.5, 2.5, 2.9])

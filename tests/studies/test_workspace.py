@@ -12,14 +12,23 @@ import pytest
 from numpy.testing import assert_allclose
 
 import hexkit as hk
-from hexkit.studies.workspace import DOFS, WorkspaceError, conditioning_map, grid_offsets, random_offsets, reach_limits, sample_workspace
-from hexkit.model.batch import batch_kinematics, cartesian_mass_batch, effectiveness_batch
-from hexkit.control.protocol import LoopGains
-from hexkit.model.kinematics import euler_to_rotation, inverse_kinematics, leg_jacobian, pose_from_offset, rotation_to_euler
-from hexkit.studies.margin_study import predict_bounds, simulate_margin
-from hexkit.model.newton_euler import MassProperties
-from hexkit.studies.robustness import NOMINALS, Nominal, inner_radius, margin_map, stable_lambda_interval
 from hexkit.arms import ROBOTS, load_robot, robots_dir, serial_conditioning
+from hexkit.choices import DOFS
+from hexkit.control.protocol import LoopGains
+from hexkit.model.batch import batch_kinematics, cartesian_mass_batch, effectiveness_batch
+from hexkit.model.kinematics import inverse_kinematics, leg_jacobian, pose_from_offset
+from hexkit.model.newton_euler import MassProperties
+from hexkit.model.rotations import euler_to_rotation, rotation_to_euler
+from hexkit.studies.margin_study import predict_bounds, simulate_margin
+from hexkit.studies.robustness import NOMINALS, Nominal, inner_radius, margin_map, stable_lambda_interval
+from hexkit.studies.workspace import (
+    WorkspaceError,
+    conditioning_map,
+    grid_offsets,
+    random_offsets,
+    reach_limits,
+    sample_workspace,
+)
 
 # Offsets [x, y, z, roll, pitch, yaw] in [m, rad]: mostly inside the stroke, some outside.
 RANGES = dict(x=(-0.4, 0.4), y=(-0.4, 0.4), z=(-0.3, 0.3), roll=(-0.2, 0.2), pitch=(-0.2, 0.2), yaw=(-0.3, 0.3))

@@ -8,21 +8,21 @@ import time
 
 import numpy as np
 import pytest
+from conftest import SMALL_PLATFORM
 from numpy.testing import assert_allclose
 
 import hexkit as hk
 from hexkit.cli import main as cli_main
 from hexkit.model.kinematics import inverse_kinematics, pose_from_offset
-from hexkit.sim.scenarios import SCENARIOS, get_scenario
-from hexkit.sim.simulation import SimResult
-from hexkit.motion.trajectories import sample_leg_reference
 from hexkit.model.urdf import write_urdf
+from hexkit.motion.trajectories import sample_leg_reference
+from hexkit.sim.results import SimResult
+from hexkit.sim.scenarios import SCENARIOS, get_scenario
 from hexkit.viewer.app import main as app_main
 from hexkit.viewer.presets import NOISE, TRAJECTORIES, mass_scale_range, speed_range
-from hexkit.viewer.runner import RunnerSettings, SimulationRunner
+from hexkit.viewer.runner import SimulationRunner
 from hexkit.viewer.scene import HexapodScene, force_colours, wxyz_from_rotation
-
-from conftest import SMALL_PLATFORM
+from hexkit.viewer.state import RunnerSettings
 
 viser = pytest.importorskip("viser")
 
@@ -473,8 +473,7 @@ def test_live_errors_surface(hexapod, visuals, server, monkeypatch):
     runner cannot apply is shown in the readouts until a change applies."""
     from hexkit.motion.trajectories import Sine
     from hexkit.viewer import live as live_module
-    from hexkit.viewer import shell
-    from hexkit.viewer import presets
+    from hexkit.viewer import presets, shell
 
     notes = []
     monkeypatch.setattr(shell, "notify_all", lambda server, title, body, **kw: notes.append((title, body)))

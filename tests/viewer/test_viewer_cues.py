@@ -9,7 +9,7 @@ import viser
 from numpy.testing import assert_allclose
 
 from hexkit.cli import main
-from hexkit.sim.simulation import SimResult
+from hexkit.sim.results import SimResult
 from hexkit.viewer.panels import CUE_KEYS
 from hexkit.viewer.replay import ReplayViewer
 from hexkit.viewer.visuals import load_visuals
