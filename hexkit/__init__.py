@@ -34,8 +34,12 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "forward_kinematics": "model.kinematics",
     "generate_urdf": "model.urdf",
     "inverse_kinematics": "model.kinematics",
+    "pose_from_offset": "model.kinematics",
     "load": "model.loader",
-    # motion and control
+    # devices, motion and control
+    "ActuatorParams": "devices.actuators",
+    "SensorParams": "devices.sensors",
+    "Sine": "motion.trajectories",
     "Circle": "motion.trajectories",
     "IndiController": "control.indi",
     "LoopGains": "control.protocol",
