@@ -44,8 +44,8 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "IndiController": "control.indi",
     "LoopGains": "control.protocol",
     "PoseSeries": "motion.trajectories",
-    "WashoutParams": "motion.washout",
-    "washout": "motion.washout",
+    "WashoutParams": "motion.cueing",
+    "washout": "motion.cueing",
     # simulation
     "SCENARIOS": "sim.scenarios",
     "Scenario": "sim.scenarios",

@@ -207,3 +207,14 @@ def test_public_functions_and_classes_have_docstrings():
     missing = [f"{m}.{n.name}" for m, n in _public_definitions()
                if not ast.get_docstring(n) and not (m.startswith("hexkit.cli.") and n.name in ("add_parser", "run"))]
     assert missing == []
+
+
+@pytest.mark.parametrize("package", ("",) + SUBPACKAGES + ("_kernel",))
+def test_no_public_name_shadows_a_submodule(package):
+    """No package exports a name equal to one of its submodules (``hexkit.motion.washout`` was
+    both a function and a module: which one ``from hexkit.motion import washout`` gave depended
+    on what had been imported before)."""
+    init = PACKAGE / package / "__init__.py"
+    mapping = _attach_mapping(init) or {}
+    subs = {p.stem for p in (PACKAGE / package).glob("*.py")} | {p.name for p in (PACKAGE / package).iterdir() if p.is_dir()}
+    assert sorted(set(mapping) & subs) == []

@@ -38,7 +38,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from ..errors import ParameterError
     from ..model.loader import load
-    from ..motion import washout as cueing
+    from ..motion import cueing
     from ..report.tables import stroke_table
     from ..sim.scenarios import get_scenario
 

@@ -1,4 +1,4 @@
-"""Aircraft motion at the pilot's head, the input of motion cueing (:mod:`hexkit.motion.washout`).
+"""Aircraft motion at the pilot's head, the input of motion cueing (:mod:`hexkit.motion.cueing`).
 
 The CSV contract: header ``t,fx,fy,fz,p,q,r``; specific force [m/s^2] (including gravity: level
 at rest fz = -9.81 m/s^2 in the default z-down axes) and angular rate [rad/s] in body axes at the

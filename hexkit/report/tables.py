@@ -55,7 +55,7 @@ def certify_table(reports) -> str:
 
 def stroke_table(cue) -> str:
     """Per leg, the min and max length [m] and the stroke used [%] of a
-    :class:`hexkit.motion.washout.CueResult`."""
+    :class:`hexkit.motion.cueing.CueResult`."""
     lines = [f"{'leg':>3} {'min L [m]':>9} {'max L [m]':>9} {'stroke use [%]':>14}"]
     for i in range(6):
         lines.append(f"{i:>3} {cue.lengths[:, i].min():>9.4f} {cue.lengths[:, i].max():>9.4f} "

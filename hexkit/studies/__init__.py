@@ -94,7 +94,6 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "plan_sweep": "plan",
     "plant_bandwidth_limit": "sync_margin",
     "plot_sweep": "sweep_results",
-    "pose_sets": "pose_sets",
     "predict_bounds": "margin_study",
     "predicted_rate_limit": "sensitivity",
     "random_offsets": "workspace",

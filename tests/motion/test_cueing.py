@@ -1,4 +1,4 @@
-"""Tests of hexkit.motion.washout (classical washout) and the ``hexkit cue`` command."""
+"""Tests of hexkit.motion.cueing (classical washout) and the ``hexkit cue`` command."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import hexkit as hk
 from hexkit.cli import main
 from hexkit.errors import ParameterError
 from hexkit.motion.aircraft import AircraftMotion
-from hexkit.motion.washout import WashoutParams, head_cues, washout
+from hexkit.motion.cueing import WashoutParams, head_cues, washout
 
 G = 9.81
 
