@@ -1,6 +1,6 @@
 """The documents name what exists: the module list of docs/architecture.md is the one the modules'
-docstrings give, and every ``hexkit/...`` path and ``hexkit.x.y`` name in README.md and docs/*.md
-is in the package. Checked by parsing the sources (ast), nothing of hexkit imported."""
+docstrings give, and every ``hexkit/...`` path (and ``tests/``, ``examples/``, ... path) and
+``hexkit.x.y`` name in README.md and docs/*.md is in the repository. Checked by parsing the sources (ast), nothing of hexkit imported."""
 
 from __future__ import annotations
 
@@ -56,10 +56,10 @@ def test_summary_is_the_first_sentence_in_markdown():
 
 
 def _paths(text: str) -> set[str]:
-    """``hexkit/...`` file and directory paths named in ``text`` (cache directories and glob
-    patterns cut back to the directory that holds them)."""
+    """Repository paths (``hexkit/``, ``tests/``, ``benchmarks/``, ``examples/``, ``apps/``, ``urdf/``)
+    named in ``text``, cache directories and glob patterns cut back to the directory that holds them."""
     out = set()
-    for m in re.finditer(r"(?<![\w/.-])hexkit/[\w./*-]*", text):
+    for m in re.finditer(r"(?<![\w/.-])(?:hexkit|tests|benchmarks|examples|apps|urdf)/[\w./*-]*", text):
         path = m.group(0).rstrip(".")
         path = re.split(r"/(?:__pycache__|[^/]*\*)", path)[0]
         out.add(path)
@@ -68,17 +68,20 @@ def _paths(text: str) -> set[str]:
 
 @pytest.mark.parametrize("doc", DOCS, ids=_doc_id)
 def test_paths_named_in_the_docs_exist(doc):
-    """Every ``hexkit/x/y.py`` file and ``hexkit/x/`` directory a document names exists."""
+    """Every ``hexkit/x/y.py`` file and ``hexkit/x/`` directory (and every ``tests/...``,
+    ``examples/...`` path) a document names exists."""
     missing = sorted(p for p in _paths(doc.read_text())
                      if not ((ROOT / p).is_dir() if p.endswith("/") else (ROOT / p).exists()))
     assert missing == [], f"{_doc_id(doc)} names paths that do not exist: {missing}"
 
 
 def test_path_finder():
-    """The path finder: files, directories, cache globs and sentence ends; not ``apps/hexkit/``."""
+    """The path finder: files, directories, cache globs and sentence ends; a path inside another
+    (``apps/hexkit/x.py``) is one path, and ``model/urdf.py`` is not a repository path."""
     text = ("see `hexkit/model/loader.py`. and hexkit/arms/, delete `hexkit/_kernel/__pycache__/*.nbi`, "
-            "or hexkit/io.py. not apps/hexkit/x.py")
-    assert _paths(text) == {"hexkit/model/loader.py", "hexkit/arms/", "hexkit/_kernel", "hexkit/io.py"}
+            "or hexkit/io.py. not apps/hexkit/x.py nor model/urdf.py; tests/sim/test_engine.py")
+    assert _paths(text) == {"hexkit/model/loader.py", "hexkit/arms/", "hexkit/_kernel", "hexkit/io.py",
+                            "apps/hexkit/x.py", "tests/sim/test_engine.py"}
 
 
 def _module_file(module: str) -> Path | None:
