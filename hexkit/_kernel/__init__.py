@@ -1,7 +1,7 @@
 """The compiled core (numba): the plant's tree map, the reduced-coordinate dynamics of a 6-UPS
 hexapod, the packed model interface, and the closed loop that runs many control samples per call.
 
-Functions of flat arrays only, with no Python objects in the hot path. The bottom layer: it may
+Functions of flat arrays only, with no Python objects in the hot path. Layer 1, the bottom of the library: it may
 import :mod:`hexkit.errors` and nothing else of hexkit. The model layer (:mod:`hexkit.model`)
 evaluates the plant through it, the engine (:mod:`hexkit.sim.engine`) packs components into it.
 It sits below :mod:`hexkit.model` rather than inside :mod:`hexkit.sim` because the model's own

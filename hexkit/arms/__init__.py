@@ -1,7 +1,7 @@
 """Serial arms: the paper's INDI idea on torque-controlled fixed-base arms, in joint space, and
 their conditioning against the hexapod's.
 
-Layer 7: may import :mod:`hexkit.studies` and every layer below.
+Layer 8: may import :mod:`hexkit.studies` and every layer below.
 """
 
 from .._lazy import attach

@@ -5,6 +5,10 @@ written), 2 bad usage or bad input. User errors print one line to stderr, never 
 
 Standard output is guarded: when it is closed (``| head``) or full (``> /dev/full``), the run
 goes on without it, writes its files, and exits 1 with one line on stderr.
+
+Layer 11, the top: may import every layer; nothing imports it. Each subcommand module registers
+its parser with light imports only and imports the library inside its ``run`` (so ``hexkit
+--help`` and ``hexkit scenarios`` load neither Pinocchio nor numba).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Controllers behind one small protocol (:class:`Controller`): INDI, NDI, PID, and the
 specification of INDI's nominal effectiveness matrix G_n (:class:`NominalG`).
 
-Layer 4: may import :mod:`hexkit.motion`, :mod:`hexkit.devices`, :mod:`hexkit.model` and below.
+Layer 5: may import :mod:`hexkit.motion`, :mod:`hexkit.devices`, :mod:`hexkit.model` and below.
 """
 
 from .._lazy import attach

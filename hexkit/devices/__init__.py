@@ -1,7 +1,7 @@
 """What sits between the controller and the plant: leg-length sensors and numerical
 differentiation, discrete filters, actuators (ideal, first-order lag, servo-hydraulic).
 
-Layer 2: may import :mod:`hexkit.model` and below.
+Layer 3: may import :mod:`hexkit.model` and below.
 """
 
 from .._lazy import attach

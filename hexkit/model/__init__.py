@@ -3,7 +3,7 @@ closures, rotations, the plant state vector, kinematics (IK, H, FK), the constra
 (the plant), the closed-form Newton-Euler reference, batched evaluations over pose stacks, and
 the control-effectiveness matrix G.
 
-Layer 1: may import :mod:`hexkit._kernel` and the cross-cutting modules (errors, validate, io,
+Layer 2: may import :mod:`hexkit._kernel` and the cross-cutting modules (errors, validate, io,
 progress, choices, _version, _lazy).
 """
 

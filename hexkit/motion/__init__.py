@@ -1,7 +1,7 @@
 """Reference motion: trajectories and their leg-space images, reference files (CSV), the fade-in
 from rest, washout motion cueing and the aircraft motion it takes.
 
-Layer 3: may import :mod:`hexkit.devices`, :mod:`hexkit.model` and below.
+Layer 4: may import :mod:`hexkit.devices`, :mod:`hexkit.model` and below.
 """
 
 from .._lazy import attach

@@ -1,7 +1,7 @@
 """Figures and tables of library results (matplotlib imported lazily, Agg backend), and the files
 a study writes.
 
-Layer 8: may import :mod:`hexkit.arms`, :mod:`hexkit.studies` and every layer below.
+Layer 9: may import :mod:`hexkit.arms`, :mod:`hexkit.studies` and every layer below.
 """
 
 from .._lazy import attach

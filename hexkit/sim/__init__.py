@@ -2,7 +2,7 @@
 results, the two loops every paper scenario runs on (ideal and SRS-like), the named scenarios
 and a user's overrides of them.
 
-Layer 5: may import :mod:`hexkit.control` and every layer below.
+Layer 6: may import :mod:`hexkit.control` and every layer below.
 """
 
 from .._lazy import attach

@@ -2,7 +2,7 @@
 margins (predicted and simulated), the error budget, the motion-system tests (certify), parameter
 sensitivity studies, sweeps (plan, engine, results, store, executors) and the paper reproduction.
 
-Layer 6: may import :mod:`hexkit.sim` and every layer below; never :mod:`hexkit.report`, the CLI
+Layer 7: may import :mod:`hexkit.sim` and every layer below; never :mod:`hexkit.report`, the CLI
 or the viewer.
 """
 

@@ -12,7 +12,7 @@ display thread, errors, the readiness marker), :mod:`.live` (:class:`LiveViewer`
 (:class:`ReplayViewer`), :mod:`.app` (options, :func:`serve`, :func:`main`), :mod:`.headless`
 (driving a viewer from headless Chromium: tests, benchmarks).
 
-Layer 9 (beside :mod:`hexkit.cli`): may import every library layer, never the CLI. Names are
+Layer 10 (below :mod:`hexkit.cli`, layer 11): may import every library layer, never the CLI. Names are
 imported lazily (:mod:`hexkit._lazy`) so that ``import hexkit.viewer`` (and ``hexkit --help``) does not
 import viser.
 """
