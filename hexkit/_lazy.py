@@ -16,7 +16,7 @@ import importlib
 import importlib.util
 from collections.abc import Callable, Mapping
 
-__all__ = ["OPTIONAL", "attach", "optional"]
+__all__ = ["OPTIONAL", "attach", "optional", "pyplot"]
 
 OPTIONAL = {
     "dask": "dask",
@@ -73,3 +73,11 @@ def optional(module: str, purpose: str = ""):
         extra = OPTIONAL.get(top)
         how = f"pip install 'hexkit[{extra}]'" if extra else f"pip install {top}"
         raise HexkitError(f"{purpose or module} needs {top}, which is not installed ({exc}); install it with: {how}") from exc
+
+
+def pyplot():
+    """``matplotlib.pyplot`` for writing figure files: the Agg backend unless the user's program
+    chose one already (hexkit never opens a window)."""
+    matplotlib = optional("matplotlib", "drawing figures")
+    matplotlib.use("Agg", force=False)
+    return optional("matplotlib.pyplot", "drawing figures")

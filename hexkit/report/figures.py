@@ -14,6 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .._lazy import pyplot
 from ..io import save_figure
 
 __all__ = ["plot_budget", "plot_comparison", "plot_condition", "plot_leg_errors", "plot_leg_lengths",
@@ -23,12 +24,7 @@ _ERR = r"$L_d - L$"  # the tracking error of a leg: reference minus actual lengt
 
 
 def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+    return pyplot()
 
 
 def _title(fig, text: str, size: float = 10) -> None:

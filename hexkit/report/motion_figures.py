@@ -6,18 +6,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .._lazy import pyplot
+
 __all__ = ["plot_certification", "plot_cues"]
 
 _CUE_LABELS = ("f_x [m/s^2]", "f_y [m/s^2]", "f_z [m/s^2]", "p [deg/s]", "q [deg/s]", "r [deg/s]")
 
 
 def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+    return pyplot()
 
 
 def plot_cues(motion, commanded, path: str | Path, delivered=None, cue=None, label: str = "") -> Path:

@@ -17,6 +17,7 @@ import socket
 import sys
 import threading
 
+from .._lazy import optional
 from ..errors import HexkitError, ParameterError
 
 __all__ = ["add_arguments", "main", "serve"]
@@ -108,7 +109,7 @@ def serve(args, ready: threading.Event | None = None, stop: threading.Event | No
     else:
         get_scenario(args.scenario)
 
-    import viser
+    viser = optional("viser", "the viewer")
 
     from .guard import guarded_server, is_loopback
     from .live import LiveViewer

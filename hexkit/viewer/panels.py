@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from .._lazy import optional
 from ..model.kinematics import Pose
 from ..model.rotations import rotation_to_euler
 
@@ -20,7 +21,7 @@ LEG_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
 
 
 def _uplot(gui, title: str, unit_label: str):
-    import viser.uplot as up
+    up = optional("viser.uplot", "the viewer's plots")
 
     series = (up.Series(label="t [s]"),) + tuple(
         up.Series(label=f"leg {i}", stroke=c, width=1.5) for i, c in enumerate(LEG_COLOURS))
@@ -57,7 +58,7 @@ _AXIS_COLOURS = ("#d62728", "#2ca02c", "#1f77b4")
 
 
 def _cue_uplot(gui, title: str, unit_label: str):
-    import viser.uplot as up
+    up = optional("viser.uplot", "the viewer's plots")
 
     series = [up.Series(label="t [s]")]
     for who, dash in (("aircraft", (6.0, 4.0)), ("platform", None)):
