@@ -43,10 +43,10 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from ..errors import HexkitError
     from ..io import check_outputs, write_json
+    from ..report.figures import plot_sweep
     from ..studies.executors import SchedulerLostError
     from ..studies.plan import plan_sweep
-    from ..studies.sweep_results import format_table, plot_sweep
-    from ..studies.sweeps import run_plan
+    from ..studies.sweeps import format_table, run_plan
 
     check_executor_options(args)
     check_outputs(("--out", args.out, "dir"), ("--plot", args.plot, "figure"), ("--json", args.json, "file"))

@@ -18,6 +18,7 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "plot_leg_lengths": "figures",
     "plot_paper_summary": "figures",
     "plot_robot_condition": "figures",
+    "plot_sweep": "figures",
     "plot_tracking": "figures",
     "run_table": "tables",
     "stroke_table": "tables",

@@ -17,7 +17,7 @@ import numpy as np
 from ..io import save_figure
 
 __all__ = ["plot_budget", "plot_comparison", "plot_condition", "plot_leg_errors", "plot_leg_lengths",
-           "plot_paper_summary", "plot_robot_condition", "plot_tracking"]
+           "plot_paper_summary", "plot_robot_condition", "plot_sweep", "plot_tracking"]
 
 _ERR = r"$L_d - L$"  # the tracking error of a leg: reference minus actual length
 
@@ -304,4 +304,69 @@ def plot_robot_condition(report, path: str | Path) -> Path:
     axs[1].legend(fontsize=8)
     _title(fig, f"{m.name} ({report.description}) against the SRS hexapod: conditioning of the INDI "
                 "effectiveness matrix", size=11)
+    return _save(plt, fig, path)
+
+
+def _plain_ticks(axis, limits) -> None:
+    """Tick labels as plain numbers (0.5, 2, 1000), not 2x10^0; a log axis spanning less than two
+    decades also labels its 2 and 5 (and, under one decade, 3) minor ticks."""
+    import math
+
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    axis.set_major_formatter(plain)
+    lo, hi = sorted(limits)
+    if axis.get_scale() != "log" or lo <= 0 or hi / lo >= 100:
+        axis.set_minor_formatter(NullFormatter())
+        return
+    shown = (2, 3, 5) if hi / lo < 10 else (2, 5)
+
+    def minor(v, _):
+        m = v / 10 ** math.floor(math.log10(v) + 1e-9)
+        return f"{v:g}" if round(m) in shown and abs(m - round(m)) < 1e-6 else ""
+
+    axis.set_minor_formatter(FuncFormatter(minor))
+
+
+def plot_sweep(result, path: str | Path) -> Path:
+    """A sweep (:class:`hexkit.studies.sweeps.SweepResult`): max and rms leg error [mm, or um when
+    all are small] against the axis value (log scales where the data allow); diverged cases
+    marked with a red cross, their error up to the divergence."""
+    from ..studies.plan import AXES
+
+    plt = _plt()
+
+    rows = [r for r in result.rows() if r["status"] != "failed"]
+    fig, ax = plt.subplots(figsize=(7.5, 4.5), constrained_layout=True)
+    # lengths below a millimetre (noise, resolution) read better in um
+    xscale, xunit = (1e6, "µm") if result.unit == "m" and max((abs(r["value"]) for r in rows), default=0) < 1e-3 \
+        else (1.0, result.unit)
+    x = [xscale * r["value"] for r in rows]
+    # mm, or um when every error is far below a millimetre (INDI on ideal sensors)
+    small = bool(rows) and max(r["max_abs_leg_error_m"] for r in rows) < 1e-5
+    scale, eunit = (1e6, "µm") if small else (1e3, "mm")
+    ax.plot(x, [scale * r["max_abs_leg_error_m"] for r in rows], "o-", label="max |leg error|")
+    ax.plot(x, [scale * r["rms_leg_error_m"] for r in rows], "s--", label="rms leg error")
+    bad = [r for r in rows if r["status"] == "diverged"]
+    if bad:
+        ax.plot([xscale * r["value"] for r in bad], [scale * r["max_abs_leg_error_m"] for r in bad], "rx", ms=12, mew=2,
+                label="diverged")
+    axis = AXES.get(result.axis)
+    if axis is not None and axis.log:
+        if x and min(x) > 0:
+            ax.set_xscale("log")
+        else:
+            positive = [v for v in x if v > 0]
+            ax.set_xscale("symlog", linthresh=min(positive) if positive else 1.0)
+    if rows and min(r["rms_leg_error_m"] for r in rows) > 0:
+        ax.set_yscale("log")
+    label = axis.label if axis is not None and axis.label else result.axis
+    ax.set_xlabel(f"{label} [{xunit}]" if xunit else label)
+    ax.set_ylabel(f"leg tracking error [{eunit}]")
+    for a, limits in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+        _plain_ticks(a, limits)
+    ax.set_title(f"{result.scenario}: {label} sweep, {result.duration:g} s runs, noise seed {result.seed}", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=9)
     return _save(plt, fig, path)

@@ -1,6 +1,6 @@
 """Studies built on the loop: workspace sampling and conditioning, pose sets, the INDI robustness
 margins (predicted and simulated), the error budget, the motion-system tests (certify), parameter
-sensitivity studies, sweeps (plan, engine, results, store, executors) and the paper reproduction.
+sensitivity studies, sweeps (plan, engine and result, store, executors) and the paper reproduction.
 
 Layer 6: may import :mod:`hexkit.sim` and every layer below; never :mod:`hexkit.report`, the CLI
 or the viewer.
@@ -52,7 +52,7 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "SinePoint": "motion_tests",
     "SweepCase": "plan",
     "SweepPlan": "plan",
-    "SweepResult": "sweep_results",
+    "SweepResult": "sweeps",
     "SyncLoop": "sync_margin",
     "UNITS": "workspace",
     "Workspace": "workspace",
@@ -73,7 +73,7 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "dynamic_threshold": "motion_tests",
     "error_budget": "budget",
     "format_run": "margin_report",
-    "format_table": "sweep_results",
+    "format_table": "sweeps",
     "get_axis": "plan",
     "grid_offsets": "workspace",
     "inner_radius": "robustness",
@@ -93,7 +93,6 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "plan_scenarios": "plan",
     "plan_sweep": "plan",
     "plant_bandwidth_limit": "sync_margin",
-    "plot_sweep": "sweep_results",
     "pose_sets": "pose_sets",
     "predict_bounds": "margin_study",
     "predicted_rate_limit": "sensitivity",

@@ -11,7 +11,8 @@
   a restart computes only the missing cases. Two sweeps on one store share it: a case claimed
   by one is waited for, not recomputed, by the other; bad case files are moved aside and
   recomputed.
-- Results (:mod:`hexkit.studies.sweep_results`): :class:`SweepResult`, its table and figure.
+- The result: :class:`SweepResult` (rows, JSON) and its table (:func:`format_table`); its figure
+  is :func:`hexkit.report.figures.plot_sweep`.
 
 :func:`run_plan` runs a plan and returns summaries (stored when ``out`` is given);
 :func:`map_scenarios` runs named scenarios and returns summaries or whole results in order.
@@ -33,8 +34,10 @@ times a sweep on each executor.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import time
 from concurrent.futures import Executor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -42,11 +45,93 @@ from ..errors import HexkitError, ParameterError
 from .executors import Job, model_spec, outcomes
 from .plan import SweepPlan, plan_sweep
 from .store import ResultStore
-from .sweep_results import SweepResult
 
-__all__ = ["map_scenarios", "run_plan", "run_sweep"]
+__all__ = ["SweepResult", "format_table", "map_scenarios", "run_plan", "run_sweep"]
 
 _CLAIM_POLL_S = 0.5  # how often a sweep looks for cases another sweep on the store is computing [s]
+
+
+@dataclass
+class SweepResult:
+    """Outcome of :func:`hexkit.studies.sweeps.run_plan` (and :func:`hexkit.studies.sweeps.run_sweep`).
+
+    Attributes:
+        scenario, axis, unit, duration, seed, version: What was swept (a plan of named
+            scenarios has axis "" and ``scenario`` "").
+        values: Axis values in the order given (scenario names in a plan of named scenarios).
+        records: Stored record per value (None where the case failed), same order.
+        computed, reused: Keys computed in this call / taken from the store.
+        failed: value -> error message of cases that raised (not stored; a restart retries them).
+        directory: Where the case files live (None: not stored).
+        wall_time: Seconds this call took [s].
+        problems: Bad case files found, moved aside and recomputed (one line each).
+    """
+
+    scenario: str
+    axis: str
+    unit: str
+    duration: float | None
+    seed: int
+    version: str
+    values: list
+    records: list[dict | None]
+    computed: list[str]
+    reused: list[str]
+    failed: dict
+    directory: Path | None
+    wall_time: float = 0.0
+    problems: list[str] = dataclasses.field(default_factory=list)
+
+    def closing_lines(self, where: str) -> list[str]:
+        """What a sweep says when it ends: counts (``where`` the cases ran), bad case files,
+        failed cases."""
+        lines = [f"{len(self.computed)} computed ({where}), {len(self.reused)} reused, {len(self.failed)} failed; "
+                 f"cases in {self.directory}"]
+        lines += [f"hexkit sweep: warning: {problem}" for problem in self.problems]
+        lines += [f"hexkit sweep: case {self.axis} = {value:g} failed: {message}" for value, message in self.failed.items()]
+        return lines
+
+    def rows(self) -> list[dict]:
+        """One flat row per value: value, key, status ("ok", "diverged", "failed") and the
+        simulation summary's numbers (SI units in key names)."""
+        out = []
+        for v, rec in zip(self.values, self.records):
+            if rec is None:
+                out.append({"value": v, "status": "failed", "message": self.failed.get(v, "")})
+                continue
+            s = rec["summary"]
+            out.append({"value": v, "key": rec["key"], "status": "diverged" if s["diverged"] else "ok",
+                        "source": "computed" if rec["key"] in self.computed else "reused",
+                        **{k: s[k] for k in s if k != "scenario"}})
+        return out
+
+    def to_json(self) -> dict:
+        return {"scenario": self.scenario, "axis": self.axis, "unit": self.unit, "duration_s": self.duration,
+                "seed": self.seed, "hexkit_version": self.version, "n_cases": len(self.values),
+                "n_computed": len(self.computed), "n_reused": len(self.reused), "n_failed": len(self.failed),
+                "wall_time_s": self.wall_time, "store_problems": list(self.problems), "cases": self.rows()}
+
+
+def _value(v) -> str:
+    return f"{v:>24.6g}" if isinstance(v, (int, float)) else f"{v!s:>24}"
+
+
+def format_table(result: SweepResult) -> str:
+    """The sweep as a text table (units in the headers)."""
+    unit = f" [{result.unit}]" if result.unit else ""
+    head = (f"{(result.axis or 'scenario') + unit:>24} {'max err [mm]':>12} {'rms err [mm]':>12} {'max F [kN]':>10} "
+            f"{'steps':>7} {'wall [s]':>8}  status")
+    lines = [head, "-" * len(head)]
+    for r in result.rows():
+        if r["status"] == "failed":
+            lines.append(f"{_value(r['value'])} {'-':>12} {'-':>12} {'-':>10} {'-':>7} {'-':>8}  FAILED: {r['message']}")
+            continue
+        status = ("DIVERGED" if r["status"] == "diverged" else "ok") + (" (reused)" if r["source"] == "reused" else "")
+        lines.append(f"{_value(r['value'])} {1e3 * r['max_abs_leg_error_m']:>12.5f} {1e3 * r['rms_leg_error_m']:>12.5f} "
+                     f"{1e-3 * r['max_abs_force_N']:>10.2f} {r['steps']:>7d} {r['wall_time_s']:>8.2f}  {status}")
+    return "\n".join(lines)
+
+
 
 
 def _check_workers(workers) -> None:

@@ -21,10 +21,10 @@ import pytest
 import hexkit as hk
 from hexkit.cli import main
 from hexkit.errors import HexkitError, ParameterError, UnknownOptionError
+from hexkit.report.figures import plot_sweep
 from hexkit.sim.scenarios import get_scenario
 from hexkit.studies.executors import IN_PROCESS, SchedulerError, dask_executor, model_spec, run_case, shared_pool
 from hexkit.studies.plan import AXES, SweepCase, plan_scenarios, plan_sweep
-from hexkit.studies.sweep_results import plot_sweep
 from hexkit.studies.sweeps import map_scenarios, run_plan, run_sweep
 
 BASE = "paper-setpoint"
@@ -294,11 +294,11 @@ def test_model_spec_names_only_models_a_worker_can_load(small_hexapod):
 def test_sweep_figure_has_readable_labels_and_plain_ticks(tmp_path, monkeypatch):
     """The figure's x label is the axis in words with its unit, and no tick label is in
     scientific notation (2x10^0)."""
-    import hexkit.io
+    import hexkit.report.figures
 
     figures = []
-    real = hexkit.io.save_figure
-    monkeypatch.setattr(hexkit.io, "save_figure", lambda fig, path, **kw: (figures.append(fig), real(fig, path, **kw))[1])
+    real = hexkit.report.figures.save_figure
+    monkeypatch.setattr(hexkit.report.figures, "save_figure", lambda fig, path, **kw: (figures.append(fig), real(fig, path, **kw))[1])
     r = run_sweep(BASE, "mass_scale", [0.8, 1.0, 1.25], 0.05, out=tmp_path, workers=0)
     plot_sweep(r, tmp_path / "m.png")
     ax, = figures[0].axes
