@@ -39,8 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     import hexkit as hk
+    from hexkit.control.nominal import NominalG
     from hexkit.model.kinematics import pose_from_offset
-    from hexkit.studies.robustness import Nominal, margin_map
+    from hexkit.studies.margins import margin_map
     from hexkit.studies.workspace import conditioning_map, random_offsets, sample_workspace
 
     hexapod = hk.load()
@@ -50,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     def batched():
         ws = sample_workspace(hexapod, offsets)
         conditioning_map(hexapod, ws)
-        margin_map(hexapod, ws, Nominal("setpoint", "platform"))
+        margin_map(hexapod, ws, NominalG("setpoint", "platform"))
 
     def conditioning_only():
         conditioning_map(hexapod, sample_workspace(hexapod, offsets))

@@ -384,7 +384,7 @@ def agreement(hexapod, verbose: bool = True) -> dict:
     if verbose:
         print("Leg accelerations, MuJoCo (qacc at the slides after mj_forward) vs Pinocchio's constrained solve,")
         print("max |a_mj - a_pin| / max |a_pin|, at pose offset [0.15, -0.1, 0.08, 0.05, -0.04, 0.1] with a twist")
-        print(f"(and at rest), F 7-12 kN; then 1 s of a PD loop on the circle (gravity, 1 ms RK4, frictionless):")
+        print("(and at rest), F 7-12 kN; then 1 s of a PD loop on the circle (gravity, 1 ms RK4, frictionless):")
         print(f"  {'setting':<9} {'solref':<10} {'solimp':<26} {'twist':>8} {'rest':>8} {'gap [m]':>8}"
               f" | {'gap 1s':>8} {'acc 1s':>8} {'dL 1s':>8}")
         for name, r in rows.items():

@@ -6,7 +6,7 @@ from the constrained Pinocchio model next to the platform-only G_s of Eq. 24, an
 convergence margin rho(I - G G_s^-1) of the simplified controller at each height.
 
 Features: hexkit.load, pose_from_offset, inverse_kinematics (stroke check), the three G routes,
-conditioning, a hexkit.studies.robustness-style margin computed by hand.
+conditioning, a hexkit.studies.margins-style margin computed by hand.
 """
 
 from __future__ import annotations

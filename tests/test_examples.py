@@ -19,17 +19,18 @@ def _load(name: str):
 
 
 def test_conditioning_example_matches_the_analysis_module():
-    """Example 01's hand-computed margin at neutral equals hexkit.studies.robustness's rho for the
+    """Example 01's hand-computed margin at neutral equals the rho of hexkit.studies.margins.margin_map for the
     set-point platform-only G_n (a second implementation), and cond(G) grows with heave."""
     from hexkit import load
-    from hexkit.studies.robustness import Nominal, margin_map
+    from hexkit.control.nominal import NominalG
+    from hexkit.studies.margins import margin_map
     from hexkit.studies.workspace import sample_workspace
 
     rows = _load("01_conditioning_along_heave").main(points=5)
     z, cond, _, rho = np.array(rows).T
     assert np.all(np.diff(cond) > 0)
     h = load()
-    m = margin_map(h, sample_workspace(h, np.zeros((1, 6))), Nominal("setpoint", "platform"))
+    m = margin_map(h, sample_workspace(h, np.zeros((1, 6))), NominalG("setpoint", "platform"))
     neutral = int(np.argmin(np.abs(z)))
     np.testing.assert_allclose(rho[neutral], m.rho["true"][0], rtol=1e-6)
 

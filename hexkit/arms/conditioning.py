@@ -5,7 +5,7 @@ torque) is G = M(q)^-1, the inverse of the joint-space mass matrix; its units ar
 or [1/(kg m^2)] per joint), so its condition number compares shapes of the response, not
 physical magnitudes. The INDI margin of a constant nominal G_n = M(q_0)^-1 at a reference
 configuration q_0 (middle of each joint's range) is rho(I - G G_n^-1) = rho(I - M^-1 M_0), the
-"true" scheme of :mod:`hexkit.studies.robustness` (and its "sync" companion).
+"true" scheme of :mod:`hexkit.studies.margins` (and its "sync" companion).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..studies.robustness import inner_radius
+from ..studies.margins import inner_radius
 from .robots import configuration, load_robot, mass_matrix, random_configurations
 
 __all__ = ["SerialMap", "serial_conditioning"]

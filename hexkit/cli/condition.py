@@ -58,7 +58,7 @@ def run(args) -> int:
 
     integer(args.seed, "--seed", minimum=0, maximum=2**63 - 1)
     check_outputs(("--json", args.json, "file"), ("--csv", args.csv, "file"), ("--plot", args.plot, "figure"))
-    from ..studies.margin_report import check_requested
+    from ..studies.margins import check_requested
 
     check_requested(args.verify_margin, **{"--verify-scheme": args.verify_scheme, "--verify-side": args.verify_side,
                                            "--verify-tol": args.verify_tol, "--verify-duration": args.verify_duration})
@@ -85,7 +85,7 @@ def run(args) -> int:
 
 
 def _hexapod(args):
-    from ..studies import margin_report as mr
+    from ..studies import margins as mr
     from ..studies.conditioning import condition_report
     from ..studies.pose_sets import pose_sets
 

@@ -10,7 +10,7 @@ estimate of :mod:`hexkit.devices.sensors` that is the mean of F_{k-1-d} and F_{k
 with the true acceleration, F_{k-1}. ``synchronised=False`` uses F_{k-1} whatever the sensor (the
 naive choice, kept to show why alignment matters). With G_n = G the loop then has the companion
 eigenvalues of z^2 - mu (z + 1) / 2 (synchronised) or z - mu (naive) per eigenvalue mu of
-I - G_n^-1 G; see :mod:`hexkit.studies.robustness` for the margin.
+I - G_n^-1 G; see :mod:`hexkit.studies.margins` for the margin.
 
 Beyond the paper (synchronised filtering, Smeur, de Croon and Chu, "Adaptive incremental
 nonlinear dynamic inversion for attitude control of micro air vehicles", JGCD 39(3), 2016):

@@ -1,8 +1,8 @@
 """The workspace report behind ``hexkit condition``: cond(G) and the INDI margins over pose sets.
 
 :func:`condition_report` evaluates the pose sets (:mod:`hexkit.studies.pose_sets`) through the batched
-maps (:func:`hexkit.studies.workspace.conditioning_map`, :func:`hexkit.studies.robustness.margin_map` for every
-G_n of :data:`hexkit.studies.robustness.NOMINALS`) and returns one frozen :class:`ConditionReport`: its
+maps (:func:`hexkit.studies.workspace.conditioning_map`, :func:`hexkit.studies.margins.margin_map` for every
+G_n of :data:`hexkit.studies.margins.NOMINALS`) and returns one frozen :class:`ConditionReport`: its
 tables (:meth:`~ConditionReport.format_text`), its JSON (:meth:`~ConditionReport.to_json`, the
 contract of DESIGN.md section 5 plus the margin fields) and its CSV, one row per pose
 (:meth:`~ConditionReport.write_csv`); the figure is :func:`hexkit.report.figures.plot_condition`.
@@ -68,7 +68,7 @@ class Margins:
                    {k: _nan(n) for k in K_KEYS}, {k: _nan(n) for k in K_KEYS})
 
     def fill(self, idx: np.ndarray, mm) -> None:
-        """Write a :class:`hexkit.studies.robustness.MarginMap` of the poses ``idx`` into the arrays."""
+        """Write a :class:`hexkit.studies.margins.MarginMap` of the poses ``idx`` into the arrays."""
         for s in _SCHEMES:
             self.rho[s][idx], self.rho_loop[s][idx] = mm.rho[s], mm.rho_loop[s]
         for k in K_KEYS:
@@ -161,7 +161,7 @@ def evaluate_set(hexapod, name: str, workspace, source, nominals, mass_scale: fl
         WorkspaceError: no pose of the set is reachable.
     """
     from ..control.nominal import NominalG
-    from .robustness import margin_map
+    from .margins import margin_map
     from .workspace import Workspace, WorkspaceError, conditioning_map
 
     ok = np.flatnonzero(workspace.reachable)
@@ -208,7 +208,7 @@ class ConditionReport:
         nominal: G_n of the headline margins and the maps. mass_scale: k of the margins [-].
         scheme: Margin shown in the maps ("sync" or "true"). gains, dt: Outer loop and sample
             time [s] of the loop margins. parameters: The inputs, JSON-ready.
-        verification: A :class:`hexkit.studies.margin_report.MarginVerification`, or None.
+        verification: A :class:`hexkit.studies.margins.MarginVerification`, or None.
         wall_time_s: Time taken [s].
     """
 
@@ -233,7 +233,7 @@ class ConditionReport:
         """The report as JSON (DESIGN.md section 5 keys first; non-finite numbers become null
         when written by :func:`hexkit.io.write_json`)."""
         from .._version import __version__
-        from .robustness import NOMINALS, stable_lambda_interval
+        from .margins import NOMINALS, stable_lambda_interval
 
         nv, m0 = self.neutral, self.neutral.margins[self.nominal]
         union = self.union
@@ -331,7 +331,7 @@ def condition_report(hexapod=None, sets=None, nominal: str = "setpoint-platform"
     Args:
         hexapod: The model (default :func:`hexkit.load`). sets: :class:`~hexkit.studies.pose_sets.GridSlice`
             / :class:`~hexkit.studies.pose_sets.RandomSet` objects (default :func:`hexkit.studies.pose_sets.pose_sets`).
-        nominal: G_n of the headline margins, one of :data:`hexkit.studies.robustness.NOMINALS`.
+        nominal: G_n of the headline margins, one of :data:`hexkit.studies.margins.NOMINALS`.
         mass_scale: k, nominal / true platform mass [-]. scheme: "sync" or "true", for the maps.
         progress: Called with the number of poses done since the last call.
 
@@ -345,8 +345,8 @@ def condition_report(hexapod=None, sets=None, nominal: str = "setpoint-platform"
     from ..errors import UnknownOptionError
     from ..model.loader import load
     from ..validate import limited
+    from .margins import NOMINALS, SCHEMES
     from .pose_sets import pose_sets
-    from .robustness import NOMINALS, SCHEMES
     from .workspace import reach_limits, sample_workspace
 
     if nominal not in NOMINALS:

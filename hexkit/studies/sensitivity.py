@@ -9,31 +9,26 @@ of a low control rate) gives an entry with ``"error"`` instead of failing the wh
 
 :func:`rate_study` is the time-scale-separation question of the paper ("at a practical sampling
 rate the time scale separation principle holds"): measured, not assumed.
-:func:`predicted_rate_limit` is the second route to the same number: the rate at which the
-INDI-linearised, sampled outer loop loses stability (:func:`sampled_loop_radius`, the
-synchronised loop of :func:`hexkit.studies.robustness.loop_radius` in dimensionless form).
+:func:`hexkit.studies.margins.predicted_rate_limit` is the second route to the same number: the
+rate at which the INDI-linearised, sampled outer loop loses stability.
 """
 
 from __future__ import annotations
 
 import math
 
-from ..control.protocol import LoopGains
 from ..errors import HexkitError, ParameterError
 from ..model.loader import HexapodModel
 from ..sim.scenarios import Scenario
+from .paper import PAPER_BOUND_M
 
 __all__ = [
     "SYNC_VARIANTS",
     "actuator_mismatch_study",
-    "predicted_rate_limit",
     "rate_study",
-    "sampled_loop_radius",
     "scenario_study",
     "synchronisation_study",
 ]
-
-from .paper import PAPER_BOUND_M  # noqa: E402  (one definition, re-exported here)
 
 
 def scenario_study(scenario: Scenario, field: str, values, duration: float | None = None,
@@ -120,47 +115,6 @@ def rate_study(scenario: Scenario, rates, duration: float | None = 2.0, hexapod:
     return [{**row, "accel_filter_hz": fc} for row, fc in zip(rows, cutoffs)]
 
 
-def sampled_loop_radius(omega_dt: float, damping: float = 0.9, ratio: float = 1.0) -> float:
-    """Spectral radius of the INDI-linearised loop of one leg-space mode, per sample: the
-    synchronised ("sync") frozen-pose loop of :func:`hexkit.studies.robustness.loop_radius`, in the
-    dimensionless form of the rate limit.
-
-    Args:
-        omega_dt: Outer-loop natural frequency times the control period, 2 pi f_bw / f_s [-].
-        damping: Outer-loop damping ratio [-].
-        ratio: An eigenvalue lambda of G G_n^-1 [-] (1: exact model).
-
-    Returns:
-        The largest |eigenvalue| of the one-sample transition matrix (> 1: unstable).
-    """
-    import numpy as np
-
-    from .robustness import loop_radius
-
-    # The radius depends on Kp dt^2 and Kd dt only: take dt = 1 s, f_bw = omega_dt / (2 pi).
-    gains = LoopGains(bandwidth_hz=float(omega_dt) / (2.0 * math.pi), damping=float(damping))
-    return float(loop_radius(np.array([float(ratio)]), "sync", gains, 1.0)[0])
-
-
-def predicted_rate_limit(bandwidth_hz: float, damping: float = 0.9, ratios=(1.0,)) -> float:
-    """Lowest control rate [Hz] at which :func:`sampled_loop_radius` stays below 1 for every
-    ratio in ``ratios`` (the eigenvalues of G G_n^-1), by bisection on omega dt."""
-    def stable(wdt: float) -> bool:
-        return all(sampled_loop_radius(wdt, damping, lam) < 1.0 for lam in ratios)
-
-    lo, hi = 1e-3, 1e-3
-    while stable(hi):
-        lo, hi = hi, 2.0 * hi
-        if hi > 10.0:
-            raise ParameterError("ratios", "the sampled loop is stable at every rate tried")
-    if not stable(lo):
-        raise ParameterError("ratios", "the sampled loop is unstable even at a very high rate")
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
-    return float(2.0 * math.pi * bandwidth_hz / lo)
-
-
 # The realistic-unsync story, one difference at a time: (label, changes to realistic-sync).
 SYNC_VARIANTS = (
     ("synchronised (realistic-sync)", {}),
@@ -178,7 +132,7 @@ def synchronisation_study(duration: float = 10.0, hexapod: HexapodModel | None =
                           executor=None) -> list[dict]:
     """realistic-sync with each of the three parts of F_0 synchronisation (timing, filter,
     actuator model) undone alone, in pairs and all together: the simulated outcome next to the
-    linear prediction (:func:`hexkit.studies.sync_margin.scenario_radius`, stable when < 1).
+    linear prediction (:func:`hexkit.studies.margins.scenario_radius`, stable when < 1).
 
     Returns:
         One dict per :data:`SYNC_VARIANTS` entry: ``variant``, ``predicted_radius``,
@@ -215,8 +169,8 @@ def _load():
 
 
 def _predicted_vs_simulated(scenarios, keys, key_name, duration, hexapod, workers, executor) -> list[dict]:
+    from .margins import scenario_radius
     from .sweeps import map_scenarios
-    from .sync_margin import scenario_radius
 
     outs = map_scenarios(scenarios, duration, executor=executor, workers=workers, hexapod=hexapod)
     rows = []

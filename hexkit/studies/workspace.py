@@ -20,8 +20,8 @@ poses), so a 10^4-pose map costs tens of milliseconds:
   singular values and condition number (G is symmetric positive definite, so its singular
   values are its eigenvalues), for the full and the platform-only (M_s of Eq. 24) mass.
 
-The INDI robustness margins over the same pose sets are in :mod:`hexkit.studies.robustness`; their check
-against closed-loop simulation in :mod:`hexkit.studies.margin_study`.
+The INDI robustness margins over the same pose sets, and their check against closed-loop
+simulation, are in :mod:`hexkit.studies.margins`.
 """
 
 from __future__ import annotations

@@ -18,8 +18,9 @@ from hexkit.model.effectiveness import effectiveness_pinocchio, effectiveness_pl
 from hexkit.model.kinematics import Pose
 from hexkit.model.newton_euler import MassProperties
 from hexkit.sim.scenarios import SCENARIOS, get_scenario
+from hexkit.studies.margins import predicted_rate_limit, sampled_loop_radius
 from hexkit.studies.paper import PAPER_BOUND_M
-from hexkit.studies.sensitivity import predicted_rate_limit, rate_study, sampled_loop_radius
+from hexkit.studies.sensitivity import rate_study
 
 DT = 1e-3
 

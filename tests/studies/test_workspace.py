@@ -1,6 +1,6 @@
-"""Tests of hexkit.studies.workspace (workspace sampling, batched G, conditioning maps), hexkit.studies.robustness
-(INDI margins and mass-scale bounds), hexkit.studies.margin_study (prediction vs simulation) and
-hexkit.arms (example-robot-data arms)."""
+"""Tests of hexkit.studies.workspace (workspace sampling, batched G, conditioning maps) and
+hexkit.arms (example-robot-data arms). The INDI margins over the same pose sets are tested in
+test_margins.py."""
 
 from __future__ import annotations
 
@@ -14,13 +14,11 @@ from numpy.testing import assert_allclose
 import hexkit as hk
 from hexkit.arms import ROBOTS, load_robot, robots_dir, serial_conditioning
 from hexkit.choices import DOFS
-from hexkit.control.protocol import LoopGains
 from hexkit.model.batch import batch_kinematics, cartesian_mass_batch, effectiveness_batch
 from hexkit.model.kinematics import inverse_kinematics, leg_jacobian, pose_from_offset
 from hexkit.model.newton_euler import MassProperties
 from hexkit.model.rotations import euler_to_rotation, rotation_to_euler
-from hexkit.studies.margin_study import predict_bounds, simulate_margin
-from hexkit.studies.robustness import NOMINALS, Nominal, inner_radius, margin_map, stable_lambda_interval
+from hexkit.studies.margins import margin_map
 from hexkit.studies.workspace import (
     WorkspaceError,
     conditioning_map,
@@ -259,159 +257,6 @@ def test_srs_map_is_mirror_symmetric_and_nearly_120_degree_symmetric(hexapod):
     ok = np.isfinite(c.ravel())
     rot = conditioning_map(hexapod, sample_workspace(hexapod, _rotated_offsets(off[ok], 2 * np.pi / 3))).cond
     assert np.nanmax(np.abs(rot / c.ravel()[ok] - 1)) < 5e-3
-
-
-# --- INDI margins -----------------------------------------------------------------------------
-
-def test_inner_radius_matches_polynomial_roots():
-    """The "sync" inner radius is the largest |root| of z^2 - (mu/2) z - mu/2 (numpy.roots) and
-    the "true" one is |1 - lambda|, for 200 random lambda in (-1, 5)."""
-    lam = np.random.default_rng(13).uniform(-1, 5, 200)
-    r = inner_radius(lam, "sync")
-    for x, ri in zip(lam, r):
-        mu = 1 - x
-        assert_allclose(ri, np.abs(np.roots([1, -mu / 2, -mu / 2])).max(), rtol=1e-12)
-    assert_allclose(inner_radius(lam, "true"), np.abs(1 - lam), rtol=0, atol=0)
-
-
-def test_inner_stability_intervals():
-    """Inner recursions: stable for lambda in (0, 2) ("true") and (0, 3) ("sync"): the radius is
-    below 1 just inside each end and above just outside."""
-    for scheme, (lo, hi) in (("true", (0, 2)), ("sync", (0, 3))):
-        assert stable_lambda_interval(scheme) == (lo, hi)
-        r = inner_radius(np.array([lo - 1e-6, lo + 1e-6, hi - 1e-6, hi + 1e-6]), scheme)
-        assert r[1] < 1 < r[0] and r[2] < 1 < r[3]
-
-
-def _direct_loop_radius(G, Gn, scheme, gains, dt):
-    # The frozen-pose leg-space loop written from the controller and sensor equations (not from
-    # the per-eigenvalue matrices): L_ddot = G F (deviations from trim), force held over each
-    # sample (exact ZOH double integrator), PD outer loop on the measured length and rate, INDI
-    # with the scheme's L_ddot_0 and F_0. State (e, e_dot, F_{k-1}, F_{k-2}, L_{k-1}, L_{k-2});
-    # the step is linear, so its matrix is built column by column and its spectral radius taken.
-    Gn_inv = np.linalg.inv(Gn)
-
-    def step(x):
-        e, ed, F1, F2, L1, L2 = x.reshape(6, 6)
-        if scheme == "true":
-            Ldd0, F0, ed_meas = G @ F1, F1, ed
-        else:
-            Ldd0 = (e - 2 * L1 + L2) / dt**2  # second difference of the sampled lengths
-            F0 = 0.5 * (F1 + F2)
-            ed_meas = (e - L1) / dt + 0.5 * dt * Ldd0
-        F = F0 + Gn_inv @ (-gains.kp * e - gains.kd * ed_meas - Ldd0)
-        a = G @ F
-        return np.concatenate([e + dt * ed + 0.5 * dt * dt * a, ed + dt * a, F, F1, e, L1])
-
-    A = np.column_stack([step(col) for col in np.eye(36)])
-    return float(np.abs(np.linalg.eigvals(A)).max())
-
-
-@pytest.mark.parametrize("scheme, k", [("true", 1.0), ("true", 2.3), ("sync", 1.0), ("sync", 3.2), ("true", 0.02),
-                                       ("sync", 0.03)])
-def test_loop_radius_matches_direct_loop(hexapod, scheme, k):
-    """The frozen-pose loop radius at neutral (per-eigenvalue analysis of the module docstring)
-    equals the spectral radius of the 6-D sampled loop written directly from the controller and
-    sensor equations, with G from Pinocchio and G_n = the k-scaled platform-only G_s, to 1e-9."""
-    pose = pose_from_offset(hexapod, np.zeros(6))
-    G = hk.effectiveness_pinocchio(hk.model.ConstrainedDynamics(hexapod), pose)
-    Gn = hk.model.effectiveness_platform_only(hexapod, MassProperties.from_model(hexapod), pose) / k
-    mm = margin_map(hexapod, sample_workspace(hexapod, np.zeros((1, 6))), Nominal("setpoint", "platform", k))
-    assert_allclose(mm.rho_loop[scheme][0], _direct_loop_radius(G, Gn, scheme, LoopGains(), 1e-3), rtol=1e-9)
-
-
-def test_rho_at_neutral_for_platform_only_nominal(hexapod):
-    """rho(I - G G_n^-1) at neutral with the platform-only G_n equals the spectral radius computed
-    from the core G functions (1e-9), is below 1, and is 0.17 as the prototype measured (+- 0.01)."""
-    pose = pose_from_offset(hexapod, np.zeros(6))
-    G = hk.effectiveness_pinocchio(hk.model.ConstrainedDynamics(hexapod), pose)
-    Gs = hk.model.effectiveness_platform_only(hexapod, MassProperties.from_model(hexapod), pose)
-    ref = np.abs(np.linalg.eigvals(np.eye(6) - G @ np.linalg.inv(Gs))).max()
-    rho = margin_map(hexapod, sample_workspace(hexapod, np.zeros((1, 6))), Nominal("setpoint", "platform")).rho["true"][0]
-    assert_allclose(rho, ref, rtol=1e-9)
-    assert rho < 1 and abs(rho - 0.17) < 0.01
-
-
-def test_exact_nominal_has_zero_inner_radius(hexapod):
-    """G_n = G (set-point, full model, k = 1) gives lambda = 1 and rho = 0 at every pose: 1e-9 for
-    "true"; 1e-7 for "sync", whose radius grows as sqrt(|1 - lambda| / 2) with round-off."""
-    mm = margin_map(hexapod, sample_workspace(hexapod, _reachable_offsets(hexapod, 50, 14)), Nominal("setpoint", "full"))
-    assert_allclose(mm.eigenvalues, 1.0, atol=1e-9)
-    assert np.nanmax(mm.rho["true"]) < 1e-9 and np.nanmax(mm.rho["sync"]) < 1e-7
-
-
-@pytest.mark.parametrize("name", NOMINALS)
-def test_mass_scale_bounds_are_where_rho_crosses_one(hexapod, name):
-    """For each nominal, the closed-form k bounds (generalised eigenproblem) are where the margin,
-    evaluated directly at k (1 -+ 1e-6) x bound, crosses 1, at 20 poses, for all four margins."""
-    ws = sample_workspace(hexapod, _reachable_offsets(hexapod, 20, 15))
-    bounds = margin_map(hexapod, ws, Nominal.parse(name)).k_bounds
-    for key, (lo, hi) in bounds.items():
-        scheme = key.replace("loop_", "")
-        for side, ks in (("lo", lo), ("hi", hi)):
-            for i in np.flatnonzero(ks > 0):
-                below, above = (margin_map(hexapod, sample_workspace(hexapod, ws.offsets[i:i + 1]),
-                                           Nominal.parse(name, ks[i] * f)) for f in (1 - 1e-6, 1 + 1e-6))
-                get = (lambda m: m.rho_loop[scheme][0]) if key.startswith("loop") else (lambda m: m.rho[scheme][0])
-                inside, outside = (above, below) if side == "lo" else (below, above)
-                assert get(inside) < 1 < get(outside), (key, side, ks[i])
-
-
-def test_platform_nominal_upper_bound_closed_form(hexapod):
-    """With the platform-only G_n (G_n^-1 proportional to k), the inner-loop upper bound is
-    c / lambda_max at k = 1 with c = 2 ("true") and 3 ("sync"), exactly (1e-10)."""
-    ws = sample_workspace(hexapod, _reachable_offsets(hexapod, 30, 16))
-    mm = margin_map(hexapod, ws, Nominal("setpoint", "platform"))
-    assert_allclose(mm.k_bounds["true"][1], 2 / mm.eigenvalues[:, -1], rtol=1e-10)
-    assert_allclose(mm.k_bounds["sync"][1], 3 / mm.eigenvalues[:, -1], rtol=1e-10)
-    assert_allclose(mm.k_bounds["true"][0], 0.0)
-
-
-def test_bad_nominal_and_scheme_raise():
-    """Unknown G_n names and schemes raise UnknownOptionError listing the valid ones."""
-    with pytest.raises(hk.errors.UnknownOptionError, match="setpoint-platform"):
-        Nominal.parse("measured-full")
-    with pytest.raises(hk.errors.UnknownOptionError, match="sync, true"):
-        inner_radius(np.ones(3), "naive")
-    with pytest.raises(hk.ParameterError):
-        Nominal("setpoint", "platform", 0.0)
-
-
-# --- prediction vs simulation -----------------------------------------------------------------
-
-def test_upper_mass_scale_boundary_confirmed_by_simulation(hexapod):
-    """"true" scheme, paper-setpoint (circle, set-point platform-only G_n, friction): the loop
-    converges at 0.95 x the predicted upper k boundary and diverges at 1.05 x (10 % window),
-    and the predicted frozen-pose radius matches the measured pulse-response growth where it
-    converges (within 0.01)."""
-    pred = predict_bounds(hexapod, "true", duration=0.4)
-    k_hi = pred.loop[1]
-    assert 2.0 < k_hi < pred.inner[1] < 2.4
-    inside, outside = simulate_margin(hexapod, 0.95 * k_hi, "true", duration=0.4), simulate_margin(hexapod, 1.05 * k_hi, "true", duration=0.4)
-    assert inside.converged and not outside.converged
-    assert abs(inside.growth_per_sample - inside.predicted_rho) < 0.01
-
-
-def test_lower_mass_scale_boundary_confirmed_by_simulation(hexapod):
-    """"true" scheme: a model far too light (k ~ 0.033) makes the inner loop too slow for the
-    outer one; the loop converges at 1.1 x the predicted lower boundary and diverges at 0.9 x."""
-    k_lo = predict_bounds(hexapod, "true", duration=0.6).loop[0]
-    assert 0.02 < k_lo < 0.05
-    assert simulate_margin(hexapod, 1.1 * k_lo, "true", duration=0.6).converged
-    assert not simulate_margin(hexapod, 0.9 * k_lo, "true", duration=0.6).converged
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("side", ["lower", "upper"])
-def test_sync_boundaries_confirmed_by_simulation(hexapod, side):
-    """"sync" scheme (second-difference acceleration, synchronised F_0): converged just inside,
-    diverged just outside the predicted boundary (+-5 % upper, +-10 % lower)."""
-    pred = predict_bounds(hexapod, "sync", duration=0.6)
-    k = pred.loop[0 if side == "lower" else 1]
-    f = 0.1 if side == "lower" else 0.05
-    ins, out = (1 + f, 1 - f) if side == "lower" else (1 - f, 1 + f)
-    assert simulate_margin(hexapod, ins * k, "sync", duration=0.6).converged
-    assert not simulate_margin(hexapod, out * k, "sync", duration=0.6).converged
 
 
 # --- serial robots ----------------------------------------------------------------------------
