@@ -115,6 +115,7 @@ SIDES = ("lower", "upper")
 # "setpoint" (NominalG.static_source), so its names are the static ones.
 NOMINALS = STATIC_NOMINALS
 SCENARIO = "paper-setpoint"  # the scenario the verification simulates
+_MODES_PER_BLOCK = 4096  # eigenvalues per one-step-map evaluation of SampledLoop.radius
 
 
 # --- per-eigenvalue margins -------------------------------------------------------------------
@@ -218,8 +219,12 @@ class SampledLoop:
         :attr:`lam`, else an array of the shape of ``lam``."""
         if lam is None:
             return float(np.abs(np.linalg.eigvals(self.transition())).max())
-        shape = np.shape(lam)
-        return np.abs(np.linalg.eigvals(self.transition(lam))).max(axis=-1).reshape(shape)
+        flat = np.asarray(lam, dtype=float).ravel()
+        out = np.empty(flat.size)
+        for a in range(0, flat.size, _MODES_PER_BLOCK):  # bounds the memory of the (n, modes, n) states
+            block = flat[a:a + _MODES_PER_BLOCK]
+            out[a:a + block.size] = np.abs(np.linalg.eigvals(self.transition(block))).max(axis=-1)
+        return out.reshape(np.shape(lam))
 
 
 class _Layout:
