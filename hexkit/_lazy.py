@@ -72,7 +72,8 @@ def optional(module: str, purpose: str = ""):
         top = module.split(".")[0]
         extra = OPTIONAL.get(top)
         how = f"pip install 'hexkit[{extra}]'" if extra else f"pip install {top}"
-        raise HexkitError(f"{purpose or module} needs {top}, which is not installed ({exc}); install it with: {how}") from exc
+        raise HexkitError(f"{purpose or module} needs {'dask distributed' if top == 'distributed' else top}, which is "
+                          f"not installed ({exc}); install it with: {how}") from exc
 
 
 def pyplot():

@@ -218,3 +218,19 @@ def test_no_public_name_shadows_a_submodule(package):
     mapping = _attach_mapping(init) or {}
     subs = {p.stem for p in (PACKAGE / package).glob("*.py")} | {p.name for p in (PACKAGE / package).iterdir() if p.is_dir()}
     assert sorted(set(mapping) & subs) == []
+
+
+def test_optional_dependencies_come_through_the_lazy_module():
+    """matplotlib, viser, dask, mujoco and jsbsim are imported by hexkit._lazy only (optional()
+    and pyplot()), so that a missing one is one clear error naming the extra to install."""
+    from hexkit._lazy import OPTIONAL
+
+    found = []
+    for m, f in MODULES.items():
+        if m == "hexkit._lazy":
+            continue
+        for n in ast.walk(ast.parse(f.read_text())):
+            names = [a.name for a in n.names] if isinstance(n, ast.Import) else (
+                [n.module] if isinstance(n, ast.ImportFrom) and not n.level and n.module else [])
+            found += [f"{m}: {x}" for x in names if x.split(".")[0] in OPTIONAL]
+    assert found == []

@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .._lazy import pyplot
+from .._lazy import optional, pyplot
 from ..io import save_figure
 
 __all__ = ["plot_budget", "plot_comparison", "plot_condition", "plot_leg_errors", "plot_leg_lengths",
@@ -308,7 +308,8 @@ def _plain_ticks(axis, limits) -> None:
     decades also labels its 2 and 5 (and, under one decade, 3) minor ticks."""
     import math
 
-    from matplotlib.ticker import FuncFormatter, NullFormatter
+    ticker = optional("matplotlib.ticker", "drawing figures")
+    FuncFormatter, NullFormatter = ticker.FuncFormatter, ticker.NullFormatter
 
     plain = FuncFormatter(lambda v, _: f"{v:g}")
     axis.set_major_formatter(plain)

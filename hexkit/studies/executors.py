@@ -23,6 +23,7 @@ import time
 from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, wait
 from typing import Iterator, NamedTuple
 
+from .._lazy import optional
 from ..errors import HexkitError
 from .store import die_with_parent
 
@@ -207,10 +208,7 @@ def dask_executor(address: str, timeout: float = 10.0, worker_timeout: float = 6
             malformed. SchedulerLostError: (while running cases) the scheduler went away or had
             no workers for ``worker_timeout`` [s]. HexkitError: dask distributed not installed.
     """
-    try:
-        from distributed import Client
-    except ImportError:
-        raise HexkitError("--scheduler needs dask distributed: pip install 'hexkit[dask]'") from None
+    Client = optional("distributed", "--scheduler").Client
     from ..validate import name, number
 
     name(address, "scheduler address")
