@@ -17,10 +17,19 @@ sample):
 - plant: the reduced-coordinate kernel of :mod:`hexkit._kernel.reduced` for the true plant and the
   controller's nominal model, each given as its packed arrays.
 
-The state of every component lives in small arrays that :mod:`hexkit.sim.engine` copies in before
-and back after a call, so a run can go on sample by sample afterwards. A call returns a status
-code (:data:`hexkit._kernel.loop_parts.STATUS`) and the number of samples done; the engine words the
-message. Layout, model tuples and the filter and actuator kernels: :mod:`hexkit._kernel.loop_parts`.
+Everything a call reads is declared in :mod:`hexkit._kernel.layout`: the configuration arrays
+``ci`` / ``cf`` (read by name, ``ci[CI.controller]``), the kinds of controller and actuator that
+select a branch (:class:`~hexkit._kernel.layout.ControllerKind`,
+:class:`~hexkit._kernel.layout.ActuatorKind`), and the named groups of arrays that hold the state
+of the sensor, the controller and the actuator (:class:`~hexkit._kernel.layout.SensorArrays`,
+:class:`~hexkit._kernel.layout.ControllerArrays`, :class:`~hexkit._kernel.layout.ActuatorArrays`).
+:mod:`hexkit.sim.engine` fills them from the components' public kernel interfaces before a call
+and hands them back after it, so a run can go on sample by sample afterwards. A call returns a
+:class:`~hexkit._kernel.layout.Status` code (as an int) and the number of samples done; the engine
+words the message. To add a component kind: its code and fields in :mod:`hexkit._kernel.layout`,
+its branch here (:func:`_indi` / :func:`_ndi` / :func:`_pid`, :func:`_drive`), its
+``kernel_*`` methods on the Python class. Model tuples and the filter and actuator kernels:
+:mod:`hexkit._kernel.loop_parts`.
 """
 
 from __future__ import annotations
@@ -29,41 +38,8 @@ import math
 
 import numpy as np
 
+from .layout import CF, CI, ActuatorKind, ControllerKind, Status, int_codes
 from .loop_parts import (
-    CF_ACT_LIMIT,
-    CF_ACT_RATE,
-    CF_ACT_TAU,
-    CF_CTRL_LIMIT,
-    CF_CTRL_RATE,
-    CF_CTRL_TAU,
-    CF_DIVERGENCE,
-    CF_DT,
-    CF_FK_TOL,
-    CF_HYD_AREA,
-    CF_KD,
-    CF_KI,
-    CF_KP,
-    CF_QUANT,
-    CI_ACTUATOR,
-    CI_CONTROLLER,
-    CI_DELAY,
-    CI_F0_DELAY,
-    CI_F0_END,
-    CI_F0_FILTER,
-    CI_F0_MODEL,
-    CI_F0_WINDOW,
-    CI_FEEDFORWARD,
-    CI_FORCE_LIMIT,
-    CI_G_MODEL,
-    CI_G_SOURCE,
-    CI_HYD_FF,
-    CI_NOISE,
-    CI_PID_FF,
-    CI_SAME_GEOMETRY,
-    CI_SENSOR_FILTER,
-    CI_SENSOR_TRUE,
-    CI_SUBSTEPS,
-    CI_VELOCITY_LIMIT,
     biquad,
     clip,
     coupled_rk4,
@@ -85,18 +61,21 @@ from .tree import _quaternion_xyzw, _rotation, _solve_pivot, fk_newton, njit, sp
 
 __all__ = ["run_loop"]
 
+# Plain ints for the compiled code (the kernel compares and returns ints).
+_S, _CTRL, _ACT = int_codes(Status), int_codes(ControllerKind), int_codes(ActuatorKind)
+
 
 @njit(cache=True)
 def _sense(ci, cf, sensor, i, L, Ld, Ldd, yL, mLd, mLdd):
     """:meth:`hexkit.devices.sensors.LegSensor.measure` from the true L, Ld (and Ldd in "true" mode)
-    into the measured yL, mLd, mLdd. ``sensor`` = (history, rows used, filter state, b, a,
-    bias, noise rows)."""
-    hist, nh, z, b, a, bias, noise = sensor
-    if ci[CI_SENSOR_TRUE]:
+    into the measured yL, mLd, mLdd; ``sensor`` a :class:`hexkit._kernel.layout.SensorArrays`."""
+    hist, nh, z, b, a, bias, noise = sensor.history, sensor.rows, sensor.filter_z, sensor.b, sensor.a, sensor.bias, \
+        sensor.noise
+    if ci[CI.sensor_true]:
         for k in range(6):
             yL[k], mLd[k], mLdd[k] = L[k], Ld[k], Ldd[k]
     else:
-        dt, d, q = cf[CF_DT], ci[CI_DELAY], cf[CF_QUANT]
+        dt, d, q = cf[CF.dt], ci[CI.delay], cf[CF.quant]
         rows = hist.shape[0]
         if nh[0] < rows:
             r = nh[0]
@@ -107,7 +86,7 @@ def _sense(ci, cf, sensor, i, L, Ld, Ldd, yL, mLd, mLdd):
             r = rows - 1
         for k in range(6):
             y = L[k] + bias[k]
-            if ci[CI_NOISE]:
+            if ci[CI.noise]:
                 y = y + noise[i, k]
             if q > 0.0:
                 y = np.rint(y / q) * q
@@ -118,7 +97,7 @@ def _sense(ci, cf, sensor, i, L, Ld, Ldd, yL, mLd, mLdd):
             mLdd[k] = (y0 - 2.0 * y1 + y2) / (dt * dt)
             mLd[k] = (y0 - y1) / dt + 0.5 * dt * mLdd[k]
             yL[k] = y0
-    if ci[CI_SENSOR_FILTER]:
+    if ci[CI.sensor_filter]:
         biquad(b, a, z, mLdd, mLdd)
 
 
@@ -136,153 +115,153 @@ def _indi(ci, cf, N, Wn, W, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
     """:meth:`hexkit.control.IndiController.step` into Fn; returns a status code. With the
     "state" source on a nominal model of the plant's geometry, the velocity map and joint
     placements of the plant at x (``W``, the sample's true leg state) serve G_n as they are."""
-    c_hist, c_iv, c_force, c_z, b, a, G_fixed, mp = ctrl[:8]
-    src = ci[CI_G_SOURCE]
-    if src == 2:
-        Gs[:, :] = G_fixed
+    c_hist, c_iv, c_force, c_z, b, a = ctrl.history, ctrl.intervals, ctrl.model_force, ctrl.filter_z, ctrl.b, ctrl.a
+    src = ci[CI.g_source]
+    if src == 2:  # "neutral" (the G_SOURCES index)
+        Gs[:, :] = ctrl.G_fixed
     else:
         xp = np.zeros(13)
-        if src == 0:
+        if src == 0:  # "state"
             xp[:7] = x[:7]
         else:
             _pose_state(ref[3][i], ref[4][i], xp)
-        reuse = src == 0 and ci[CI_SAME_GEOMETRY]
+        reuse = src == 0 and ci[CI.same_geometry]
         if reuse:
-            T, Rm, pm = W[2], W[7], W[8]
+            T, Rm, pm = W.T, W.Rm, W.pm
         else:
             tree(N, Wn, xp)
-            T, Rm, pm = Wn[2], Wn[7], Wn[8]
-        nM = Wn[5]
-        if ci[CI_G_MODEL] == 0:
+            T, Rm, pm = Wn.T, Wn.Rm, Wn.pm
+        nM = Wn.Mred
+        if ci[CI.g_model] == 0:
             if not reuse:
                 place(N, Wn)
-            _reduced_mass(N[15], N[16], N[17], N[19], N[22], N[23], N[24], Rm, pm, T, Wn[12], nM)
+            _reduced_mass(N.parent, N.jtype, N.axis, N.iv, N.mass, N.lever, N.inertia, Rm, pm, T, Wn.Jc, nM)
         else:
             R = np.empty((3, 3))
             _rotation(xp, R)
-            platform_mass(mp, R, nM)
+            platform_mass(ctrl.mass_properties, R, nM)
         G = np.empty((6, 6))
-        if not effectiveness_of(T, nM, N[12], G):
-            return 13
+        if not effectiveness_of(T, nM, N.act_v, G):
+            return _S.NOMINAL_MASS_MATRIX
         for r in range(6):
             for s in range(6):
                 Gs[r, s] = 0.5 * (G[r, s] + G[s, r])
     nu = np.empty(6)
-    virtual_control(ci[CI_FEEDFORWARD], cf[CF_KP], cf[CF_KD], ref[0][i], ref[1][i], ref[2][i], yL, mLd, nu)
+    virtual_control(ci[CI.feedforward], cf[CF.kp], cf[CF.kd], ref[0][i], ref[1][i], ref[2][i], yL, mLd, nu)
     rhs = nu - mLdd
     dF = np.empty(6)
     if not spd_solve(Gs, rhs, dF):
-        return 4
+        return _S.INDI_G_NOT_PD
     F0 = np.empty(6)
-    m, dc = c_hist.shape[0], ci[CI_F0_DELAY]  # the delay the controller aligns F_0 with
-    if ci[CI_F0_MODEL]:
+    m, dc = c_hist.shape[0], ci[CI.f0_delay]  # the delay the controller aligns F_0 with
+    if ci[CI.f0_model]:
         for k in range(6):
-            if ci[CI_F0_END]:
+            if ci[CI.f0_end]:
                 F0[k] = c_iv[m - 1, 3, k]
             else:
                 F0[k] = 0.5 * c_iv[m - 2 - dc, 1, k] + 0.5 * c_iv[m - 1 - dc, 2, k]
-    elif ci[CI_F0_WINDOW]:
+    elif ci[CI.f0_window]:
         for k in range(6):
             F0[k] = 0.0 + 0.5 * c_hist[m - 1 - dc, k] + 0.5 * c_hist[m - 2 - dc, k]
     else:
         for k in range(6):
             F0[k] = 0.0 + 1.0 * c_hist[m - 1, k]
-    if ci[CI_F0_FILTER]:
+    if ci[CI.f0_filter]:
         biquad(b, a, c_z, F0, F0)
     for k in range(6):
         Fn[k] = F0[k] + dF[k]
     for r in range(m - 1):
         c_hist[r] = c_hist[r + 1]
     c_hist[m - 1] = Fn
-    if ci[CI_F0_MODEL]:
+    if ci[CI.f0_model]:
         for r in range(m - 1):
             c_iv[r] = c_iv[r + 1]
-        lag_interval(c_force, Fn, cf[CF_CTRL_TAU], cf[CF_CTRL_RATE], cf[CF_CTRL_LIMIT], cf[CF_DT], c_iv[m - 1],
+        lag_interval(c_force, Fn, cf[CF.ctrl_tau], cf[CF.ctrl_rate], cf[CF.ctrl_limit], cf[CF.dt], c_iv[m - 1],
                      gl[0], gl[1])
-    return 0
+    return _S.OK
 
 
 @njit(cache=True)
 def _ndi(ci, cf, N, Wn, ctrl, stroke, info, i, ref, yL, mLd, Fn, Gs):
     """:meth:`hexkit.control.NdiController.step` into Fn; returns a status code."""
-    fk_c, fk_R = ctrl[9], ctrl[10]
+    fk_c, fk_R = ctrl.fk_position, ctrl.fk_rotation
     for k in range(6):
         if yL[k] < stroke[0, k] or yL[k] > stroke[1, k]:
             info[0], info[1] = k, yL[k]
-            return 12
-    status, residual, its = fk_newton(yL, fk_c, fk_R, N[0], N[1], cf[CF_FK_TOL], 50)
+            return _S.FK_STROKE
+    status, residual, its = fk_newton(yL, fk_c, fk_R, N.upper, N.lower, cf[CF.fk_tol], 50)
     if status != 0:
         info[1], info[2] = residual, its
-        return 5 if status == 1 else 6
+        return _S.FK_SINGULAR if status == 1 else _S.FK_NOT_CONVERGED
     xp = np.empty(13)
     _pose_state(fk_c, fk_R, xp)
     tree(N, Wn, xp)
     Ht = np.empty((6, 6))
     for r in range(6):
-        Ht[r] = Wn[2][N[12][r]]
+        Ht[r] = Wn.T[N.act_v[r]]
     if not _solve_pivot(Ht, mLd, xp[7:]):  # the twist from H^-T L_dot
-        return 7
+        return _S.H_SINGULAR
     if not derivative(N, Wn, xp, np.zeros(6), np.empty(13)):
-        return 13
+        return _S.NOMINAL_MASS_MATRIX
     G = np.empty((6, 6))
-    effectiveness_of(Wn[2], Wn[5], N[12], G)
+    effectiveness_of(Wn.T, Wn.Mred, N.act_v, G)
     nu = np.empty(6)
-    virtual_control(ci[CI_FEEDFORWARD], cf[CF_KP], cf[CF_KD], ref[0][i], ref[1][i], ref[2][i], yL, mLd, nu)
+    virtual_control(ci[CI.feedforward], cf[CF.kp], cf[CF.kd], ref[0][i], ref[1][i], ref[2][i], yL, mLd, nu)
     rhs = np.empty(6)
     for r in range(6):
-        rhs[r] = nu[r] - Wn[4][N[12][r]]
+        rhs[r] = nu[r] - Wn.ddq[N.act_v[r]]
         for s in range(6):
             Gs[r, s] = 0.5 * (G[r, s] + G[s, r])
-    return 0 if _solve_pivot(Gs, rhs, Fn) else 8
+    return _S.OK if _solve_pivot(Gs, rhs, Fn) else _S.G_SINGULAR
 
 
 @njit(cache=True)
 def _pid(ci, cf, N, Wn, ctrl, t, i, ref, yL, mLd, Fn, Gs):
     """:meth:`hexkit.control.PidController.step` into Fn; returns a status code."""
-    pid = ctrl[8]
-    kp, kd, ki = cf[CF_KP], cf[CF_KD], cf[CF_KI]
+    pid = ctrl.pid
+    kp, kd, ki = cf[CF.kp], cf[CF.kd], cf[CF.ki]
     for k in range(6):
         e = ref[0][i, k] - yL[k]
         if pid[7] != 0.0:
             pid[k] += e * (t - pid[6])
         Fn[k] = kp * e + ki * pid[k] + kd * (ref[1][i, k] - mLd[k])
     pid[6], pid[7] = t, 1.0
-    if not ci[CI_PID_FF]:
-        return 0
+    if not ci[CI.pid_ff]:
+        return _S.OK
     xp = np.empty(13)
     _pose_state(ref[3][i], ref[4][i], xp)
     if not derivative(N, Wn, xp, np.zeros(6), np.empty(13)):
-        return 13
+        return _S.NOMINAL_MASS_MATRIX
     G = np.empty((6, 6))
-    effectiveness_of(Wn[2], Wn[5], N[12], G)
+    effectiveness_of(Wn.T, Wn.Mred, N.act_v, G)
     rhs = np.empty(6)
     for r in range(6):
-        rhs[r] = -Wn[4][N[12][r]]
+        rhs[r] = -Wn.ddq[N.act_v[r]]
         for s in range(6):
             Gs[r, s] = 0.5 * (G[r, s] + G[s, r])
     dF = np.empty(6)
     if not _solve_pivot(Gs, rhs, dF):
-        return 8
+        return _S.G_SINGULAR
     for k in range(6):
         Fn[k] = Fn[k] + dF[k]
-    return 0
+    return _S.OK
 
 
 @njit(cache=True)
 def _drive(ci, cf, P, W, act, gl, x, Fn, applied, buf):
     """:meth:`hexkit.devices.actuators.Actuator.drive`: x (13,) one control period on with the command
     Fn held, the mean applied force into ``applied``; returns a status code."""
-    act_f, act_z = act
-    dt, n = cf[CF_DT], ci[CI_SUBSTEPS]
+    act_f, act_z = act.lag_force, act.hydraulic_z
+    dt, n = cf[CF.dt], ci[CI.substeps]
     h = dt / n
     xn, xk, zk, zs, u, Fa, Fm, Fe = buf
-    kind = ci[CI_ACTUATOR]
-    if kind == 2:  # hydraulic: plant and actuator in one RK4
-        clip(Fn, cf[CF_ACT_LIMIT], u)
+    kind = ci[CI.actuator]
+    if kind == _ACT.HYDRAULIC:  # plant and actuator in one RK4
+        clip(Fn, cf[CF.act_limit], u)
         applied[:] = 0.0
         for _ in range(n):
-            if coupled_rk4(P, W, x, act_z, u, h, cf, ci[CI_HYD_FF], xk, zk, zs, xn, Fm) == 1:
-                return 10
+            if coupled_rk4(P, W, x, act_z, u, h, cf, ci[CI.hyd_ff], xk, zk, zs, xn, Fm) == 1:
+                return _S.PLANT_MASS_MATRIX
             for a in range(6):
                 applied[a] += Fm[a] / n
         ok = True
@@ -290,49 +269,46 @@ def _drive(ci, cf, P, W, act, gl, x, Fn, applied, buf):
             ok = ok and math.isfinite(x[a])
         for a in range(12):
             ok = ok and math.isfinite(act_z[a])
-        return 0 if ok else 11
+        return _S.OK if ok else _S.PLANT_NONFINITE
     for s in range(n):
-        if kind == 1:  # lag: its force depends on time only, RK4 gets the stage values
-            clip(Fn, cf[CF_ACT_LIMIT], u)
-            lag_at(act_f, u, cf[CF_ACT_TAU], cf[CF_ACT_RATE], s * h, Fa)
-            lag_at(act_f, u, cf[CF_ACT_TAU], cf[CF_ACT_RATE], s * h + 0.5 * h, Fm)
-            lag_at(act_f, u, cf[CF_ACT_TAU], cf[CF_ACT_RATE], s * h + h, Fe)
+        if kind == _ACT.LAG:  # lag: its force depends on time only, RK4 gets the stage values
+            clip(Fn, cf[CF.act_limit], u)
+            lag_at(act_f, u, cf[CF.act_tau], cf[CF.act_rate], s * h, Fa)
+            lag_at(act_f, u, cf[CF.act_tau], cf[CF.act_rate], s * h + 0.5 * h, Fm)
+            lag_at(act_f, u, cf[CF.act_tau], cf[CF.act_rate], s * h + h, Fe)
             code = rk4(P, W, x, Fa, Fm, Fe, h, xn)
         else:
             code = rk4(P, W, x, Fn, Fn, Fn, h, xn)
         if code != 0:
-            return 10 if code == 1 else 11
+            return _S.PLANT_MASS_MATRIX if code == 1 else _S.PLANT_NONFINITE
         x[:] = xn
-    if kind == 1:
+    if kind == _ACT.LAG:
         iv = np.empty((4, 6))
-        lag_interval(act_f, Fn, cf[CF_ACT_TAU], cf[CF_ACT_RATE], cf[CF_ACT_LIMIT], dt, iv, gl[0], gl[1])
+        lag_interval(act_f, Fn, cf[CF.act_tau], cf[CF.act_rate], cf[CF.act_limit], dt, iv, gl[0], gl[1])
         for a in range(6):
             applied[a] = 0.5 * (iv[1, a] + iv[2, a])
     else:
         applied[:] = Fn
-    return 0
+    return _S.OK
 
 
 @njit(cache=True, nogil=True)  # other threads (the viewer's GUI, viser) run during a call
 def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor, ctrl, act, x, F, F_cmd,
              counts, logs, info, t0_index):
     """Run ``ref[0].shape[0]`` control samples from the state given; returns (status, samples
-    done).
+    done), the status an int of :class:`hexkit._kernel.layout.Status`.
 
     Args:
         p_ints, p_floats / n_ints, n_floats: the true plant / the controller's nominal model,
             packed (:func:`hexkit._kernel.packed.pack`).
-        ci, cf: the configuration (``CI_*`` / ``CF_*`` of :mod:`hexkit._kernel.loop_parts`).
+        ci, cf: the configuration (:data:`~hexkit._kernel.layout.CONFIG_INT` /
+            :data:`~hexkit._kernel.layout.CONFIG_FLOAT`).
         limits: (stroke (2, 6), force limit (6,), velocity limit (6,)).
         gl: Gauss-Legendre nodes and weights of the lag's interval forces.
         ref: reference rows (L, L_dot, L_ddot (n, 6), position (n, 3), rotation (n, 3, 3)).
-        sensor: (history (3 + d, 6), rows used (1,), filter state (2, 6), b, a, bias (6,),
-            noise (n, 6)).
-        ctrl: (INDI's command history (m, 6), interval forces (m, 4, 6), model force (6,),
-            F_0 filter state, b, a, G_n of the "neutral" source (6, 6), nominal platform
-            mass, CoM and inertia (13,), PID [integral (6), last t, has last], NDI's pose
-            (position (3,), rotation (3, 3)), the last G_n (6, 6) out).
-        act: (lag force (6,), hydraulic state (12,)).
+        sensor: the sensor's :class:`~hexkit._kernel.layout.SensorArrays`, in and out.
+        ctrl: the controller's :class:`~hexkit._kernel.layout.ControllerArrays`, in and out.
+        act: the actuator's :class:`~hexkit._kernel.layout.ActuatorArrays`, in and out.
         x, F, F_cmd: plant state (13,), applied force and command (6,), in and out.
         counts: [force-saturated, velocity-limited] samples, in and out.
         logs: (L, L_dot, F, state before the step (n, 13), closure gap (n,), F_cmd) rows.
@@ -343,22 +319,22 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
     W, Wn = work(P), work(N)
     stroke, f_lim, v_lim = limits
     log_L, log_Ld, log_F, log_x, log_res, log_Fcmd = logs
-    G_last = ctrl[11]
-    q, T, ddq, act_q, act_v = W[0], W[2], W[4], P[9], P[12]
+    G_last = ctrl.G_last
+    q, T, ddq, act_q, act_v = W.q, W.T, W.ddq, P.act_q, P.act_v
     L, Ld, Ldd, yL, mLd, mLdd = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
     Fn, applied, Gs, xs, out13 = np.empty(6), np.empty(6), np.empty((6, 6)), np.empty(13), np.empty(13)
     buf = (np.empty(13), np.empty((4, 13)), np.empty((4, 12)), np.empty(12), np.empty(6), np.empty(6), np.empty(6),
            np.empty(6))
-    kind = ci[CI_CONTROLLER]
+    kind = ci[CI.controller]
     n = ref[0].shape[0]
     for i in range(n):
-        t = (t0_index + i) * cf[CF_DT]
+        t = (t0_index + i) * cf[CF.dt]
         # -- true leg state at x
-        if ci[CI_SENSOR_TRUE]:
+        if ci[CI.sensor_true]:
             if not derivative(P, W, x, F, out13):  # also the tree and its placements at x
                 if i > 0:
                     log_res[i - 1] = gap(P, W, x)
-                return 10, i
+                return _S.PLANT_MASS_MATRIX, i
             for k in range(6):
                 Ldd[k] = ddq[act_v[k]]
         else:
@@ -378,27 +354,27 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
         for k in range(6):
             if L[k] < stroke[0, k] or L[k] > stroke[1, k]:
                 info[0], info[1] = k, L[k]
-                return 1, i
+                return _S.STROKE, i
             worst = max(worst, abs(ref[0][i, k] - L[k]))
         if not finite:
-            return 2, i
-        if worst > cf[CF_DIVERGENCE]:
+            return _S.NONFINITE_STATE, i
+        if worst > cf[CF.divergence]:
             info[1] = worst
-            return 3, i
+            return _S.LEG_ERROR, i
         _sense(ci, cf, sensor, i, L, Ld, Ldd, yL, mLd, mLdd)
-        if kind == 0:
+        if kind == _CTRL.INDI:
             code = _indi(ci, cf, N, Wn, W, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs)
-        elif kind == 1:
+        elif kind == _CTRL.NDI:
             code = _ndi(ci, cf, N, Wn, ctrl, stroke, info, i, ref, yL, mLd, Fn, Gs)
         else:
             code = _pid(ci, cf, N, Wn, ctrl, t, i, ref, yL, mLd, Fn, Gs)
-        if code != 0:
+        if code != _S.OK:
             return code, i
         for a in range(6):
             if not math.isfinite(Fn[a]):
-                return 9, i
+                return _S.NONFINITE_FORCE, i
         # -- limits
-        if ci[CI_FORCE_LIMIT]:
+        if ci[CI.force_limit]:
             sat = False
             for a in range(6):
                 sat = sat or abs(Fn[a]) > f_lim[a]
@@ -406,7 +382,7 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
                 for a in range(6):
                     Fn[a] = min(max(Fn[a], -f_lim[a]), f_lim[a])
                 counts[0] += 1
-        if ci[CI_VELOCITY_LIMIT]:
+        if ci[CI.velocity_limit]:
             for a in range(6):
                 if abs(Ld[a]) > v_lim[a]:
                     counts[1] += 1
@@ -418,20 +394,20 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
             log_x[i, a] = x[a] / qn
         xs[:] = x
         code = _drive(ci, cf, P, W, act, gl, xs, Fn, applied, buf)
-        if code != 0:
+        if code != _S.OK:
             return code, i
         log_L[i], log_Ld[i], log_F[i], log_Fcmd[i] = L, Ld, applied, Fn
         F_cmd[:] = Fn
         for a in range(6):
-            if ci[CI_ACTUATOR] == 2:
-                F[a] = cf[CF_HYD_AREA] * act[1][6 + a]
-            elif ci[CI_ACTUATOR] == 1:
-                F[a] = act[0][a]
+            if ci[CI.actuator] == _ACT.HYDRAULIC:
+                F[a] = cf[CF.hyd_area] * act.hydraulic_z[6 + a]
+            elif ci[CI.actuator] == _ACT.LAG:
+                F[a] = act.lag_force[a]
             else:
                 F[a] = Fn[a]
         x[:] = xs
-        if kind != 2:
+        if kind != _CTRL.PID:
             G_last[:, :] = Gs
     if n > 0:  # the last sample's closure gap (the others at the start of the next sample)
         log_res[n - 1] = gap(P, W, x)
-    return 0, n
+    return _S.OK, n

@@ -1,50 +1,63 @@
-"""Building blocks of the compiled closed loop (:mod:`hexkit._kernel.loop`), numba: the configuration
-layout, the plant model as one tuple, and the filter and actuator kernels, each the compiled
-twin of a Python class (named in its docstring; the tests compare the two loops).
+"""Building blocks of the compiled closed loop (:mod:`hexkit._kernel.loop`), numba: the plant
+model as one named tuple, and the filter and actuator kernels, each the compiled twin of a
+Python class (named in its docstring; the tests compare the two loops).
 
-A model is the tuple of :func:`hexkit._kernel.packed._unpack` (``P``) with its work buffers
-(:func:`work`, ``W``), so the kernels pass two names instead of forty arrays.
+A model is the :class:`hexkit._kernel.packed.PackedModel` of :func:`hexkit._kernel.packed._unpack`
+(``P``) with its :class:`Work` buffers (:func:`work`, ``W``), so the kernels pass two names
+instead of forty arrays and read fields by name (``P.act_v``, ``W.T``). The configuration arrays
+``ci`` / ``cf`` are read through the offsets of :mod:`hexkit._kernel.layout` (``cf[CF.hyd_area]``).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
+from .layout import CF
 from .reduced import _placements, closure_gap, reduced_derivative, reduced_rk4
 from .tree import njit, tree_map
 
-# Status codes of run_loop (hexkit.sim.engine turns them into DivergenceError messages).
-STATUS = {0: "ok", 1: "stroke", 2: "non-finite state", 3: "leg error", 4: "G_n not positive definite",
-          5: "FK singular", 6: "FK not converged", 7: "H singular", 8: "G singular", 9: "non-finite force",
-          10: "plant mass matrix", 11: "plant non-finite", 12: "FK stroke", 13: "nominal mass matrix"}
 
-# Indices of the integer configuration ``ci``.
-CI_SUBSTEPS, CI_SENSOR_TRUE, CI_DELAY, CI_NOISE, CI_SENSOR_FILTER, CI_CONTROLLER, CI_FEEDFORWARD = range(7)
-CI_G_SOURCE, CI_G_MODEL, CI_F0_WINDOW, CI_F0_MODEL, CI_F0_FILTER, CI_F0_END, CI_ACTUATOR = range(7, 14)
-CI_FORCE_LIMIT, CI_VELOCITY_LIMIT, CI_PID_FF, CI_HYD_FF, CI_F0_DELAY, CI_SAME_GEOMETRY, CI_SIZE = range(14, 21)
-# Indices of the float configuration ``cf``.
-(CF_DT, CF_DIVERGENCE, CF_QUANT, CF_KP, CF_KD, CF_KI, CF_CTRL_TAU, CF_CTRL_RATE, CF_CTRL_LIMIT, CF_ACT_TAU,
- CF_ACT_RATE, CF_ACT_LIMIT, CF_HYD_AREA, CF_HYD_PS, CF_HYD_QN, CF_HYD_DPN, CF_HYD_KQ, CF_HYD_CP, CF_HYD_KF,
- CF_HYD_TAUV, CF_HYD_LEAK, CF_FK_TOL, CF_SIZE) = range(23)
+class Work(NamedTuple):
+    """Work buffers of a model (:func:`work`); the kernels leave their results here.
 
+    Attributes: q (nq,), v (nv,) the tree configuration and velocity, T (nv, 6) the velocity map,
+    cb (nv,), ddq (nv,) the tree accelerations, Mred (6, 6) T^T M T, xdd (6,), Rm (nj, 3, 3) and
+    pm (nj, 3) the joint placements, V, A, F (nj, 6) and Jc (nj, 6, 6) the recursion's spatial
+    quantities.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    T: np.ndarray
+    cb: np.ndarray
+    ddq: np.ndarray
+    Mred: np.ndarray
+    xdd: np.ndarray
+    Rm: np.ndarray
+    pm: np.ndarray
+    V: np.ndarray
+    A: np.ndarray
+    F: np.ndarray
+    Jc: np.ndarray
 
 
 # ----------------------------------------------------------------------------- the model tuple
 @njit(cache=True)
 def work(P):
-    """Work buffers of model ``P``: (q, v, T, cb, ddq, Mred, xdd, Rm, pm, V, A, F, Jc)."""
-    iq, iv, jtype = P[18], P[19], P[16]
+    """The :class:`Work` buffers of model ``P``."""
+    iq, iv, jtype = P.iq, P.iv, P.jtype
     nq = nv = 0
     for j in range(1, iq.shape[0]):
         ff = jtype[j] == 2
         nq = max(nq, iq[j] + (7 if ff else 1))
         nv = max(nv, iv[j] + (6 if ff else 1))
     nj = iq.shape[0]
-    return (np.empty(nq), np.empty(nv), np.empty((nv, 6)), np.empty(nv), np.empty(nv), np.empty((6, 6)),
-            np.empty(6), np.empty((nj, 3, 3)), np.empty((nj, 3)), np.empty((nj, 6)), np.empty((nj, 6)),
-            np.empty((nj, 6)), np.empty((nj, 6, 6)))
+    return Work(np.empty(nq), np.empty(nv), np.empty((nv, 6)), np.empty(nv), np.empty(nv), np.empty((6, 6)),
+                np.empty(6), np.empty((nj, 3, 3)), np.empty((nj, 3)), np.empty((nj, 6)), np.empty((nj, 6)),
+                np.empty((nj, 6)), np.empty((nj, 6, 6)))
 
 
 @njit(cache=True)
@@ -73,15 +86,14 @@ def rk4(P, W, x, F0, Fm, F1, h, out):
 @njit(cache=True)
 def tree(P, W, x):
     """The closed tree at x without the bias terms: q and T in W."""
-    (upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v) = P[:13]
-    tree_map(x, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v,
-             W[0], W[2], W[3], False)
+    tree_map(x, P.upper, P.lower, P.leg_frames, P.ff_rot, P.ff_trans, P.ff_q, P.ff_v, P.u1_q, P.u2_q, P.act_q,
+             P.u1_v, P.u2_v, P.act_v, W.q, W.T, W.cb, False)
 
 
 @njit(cache=True)
 def place(P, W):
     """The joint placements of the tree configuration in W (after :func:`tree`) into W."""
-    _placements(W[0], P[15], P[16], P[17], P[20], P[21], P[18], W[7], W[8])
+    _placements(W.q, P.parent, P.jtype, P.axis, P.Rp, P.pp, P.iq, W.Rm, W.pm)
 
 
 @njit(cache=True)
@@ -95,7 +107,7 @@ def gap(P, W, x):
 @njit(cache=True)
 def placed_gap(P, W):
     """Closure gap [m] of the placements in W (after :func:`place`)."""
-    return closure_gap(P[15], W[7], W[8], P[26], P[27], P[28], P[29])
+    return closure_gap(P.parent, W.Rm, W.pm, P.cj1, P.cp1, P.cj2, P.cp2)
 
 
 # ----------------------------------------------------------------------------- filters, actuators
@@ -166,25 +178,25 @@ def lag_interval(force, command, tau, r, limit, dt, iv, gl_x, gl_w):
 @njit(cache=True)
 def _flow_gain(cf, P_L, direction):
     sgn = 1.0 if direction > 0.0 else (-1.0 if direction < 0.0 else 0.0)
-    dp = max(cf[CF_HYD_PS] - sgn * P_L, 0.0)
-    return cf[CF_HYD_QN] * math.sqrt(dp / cf[CF_HYD_DPN])
+    dp = max(cf[CF.hyd_ps] - sgn * P_L, 0.0)
+    return cf[CF.hyd_qn] * math.sqrt(dp / cf[CF.hyd_dpn])
 
 
 @njit(cache=True)
 def hydraulic_rate(cf, ff, z, u, Ld, dz):
     """:meth:`hexkit.devices.actuators.HydraulicActuator.derivative`: dz/dt (12,) for the clipped
     command u and leg rates Ld (``ff``: the velocity feed-forward)."""
-    A, leak = cf[CF_HYD_AREA], cf[CF_HYD_LEAK]
+    A, leak = cf[CF.hyd_area], cf[CF.hyd_leak]
     for i in range(6):
         x_v, P_L = z[i], z[6 + i]
-        c = cf[CF_HYD_KF] * (u[i] - A * P_L)
+        c = cf[CF.hyd_kf] * (u[i] - A * P_L)
         if ff:
             need = A * Ld[i] + leak * P_L
-            c = c + need / max(_flow_gain(cf, P_L, need), 1e-3 * cf[CF_HYD_KQ])
+            c = c + need / max(_flow_gain(cf, P_L, need), 1e-3 * cf[CF.hyd_kq])
         c = min(max(c, -1.0), 1.0)
         Q = _flow_gain(cf, P_L, x_v) * x_v
-        dz[i] = (c - x_v) / cf[CF_HYD_TAUV]
-        dz[6 + i] = cf[CF_HYD_CP] * (Q - A * Ld[i] - leak * P_L)
+        dz[i] = (c - x_v) / cf[CF.hyd_tauv]
+        dz[6 + i] = cf[CF.hyd_cp] * (Q - A * Ld[i] - leak * P_L)
 
 
 @njit(cache=True)
@@ -192,8 +204,8 @@ def coupled_rk4(P, W, x, z, u, h, cf, ff, xk, zk, zs, xn, mean):
     """:func:`hexkit.devices.actuators.rk4_coupled` of plant and hydraulic actuator: x (13,) and z (12,)
     in place one step of ``h``; ``mean`` (6,) the RK4 quadrature of the applied force A P_L.
     Returns 0, or 1 when T^T M T is not positive definite."""
-    A = cf[CF_HYD_AREA]
-    act_v, v = P[12], W[1]
+    A = cf[CF.hyd_area]
+    act_v, v = P.act_v, W.v
     force = np.empty(6)
     Ld = np.empty(6)
     mean[:] = 0.0

@@ -4,17 +4,25 @@ unpacked in compiled code by :func:`_unpack`), and :func:`packed_eval`, the one 
 behind :class:`hexkit.model.dynamics.ReducedDynamics`.
 
 The kernels of :mod:`hexkit._kernel.reduced` take about 45 arguments; numba's dispatcher costs about
-0.3 us per argument, more than the arithmetic, hence two arrays.
+0.3 us per argument, more than the arithmetic, hence two arrays. Their fields are declared once
+(:data:`PACKED_INTS`, :data:`PACKED_FLOATS`, :class:`hexkit._kernel.layout.Layout`): :func:`pack`
+writes every field at the offset the declaration gives, :func:`_unpack` reads it back by name
+into a :class:`PackedModel` (``P.act_v``), so a new field is one line in a declaration, one in
+:class:`PackedModel` and its read in :func:`_unpack`.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
+from .layout import Layout
 from .reduced import JOINT_CODES, _placements, closure_gap, reduced_derivative, reduced_rk4
 from .tree import cholesky, njit, tree_map
 
-__all__ = ["JointTable", "effectiveness_of", "pack", "packed_eval", "same_geometry"]
+__all__ = ["PACKED_FLOATS", "PACKED_INTS", "JointTable", "PackedModel", "effectiveness_of", "pack", "packed_eval",
+           "same_geometry"]
 
 
 class JointTable:
@@ -77,21 +85,88 @@ class JointTable:
                 self.inertia, self.gravity)
 
 
+PACKED_INTS = Layout("packed ints", [
+    ("nj", 1), ("nc", 1), ("nf", 1),  # joints (universe included), closures, friction entries
+    ("ff_q", 1), ("ff_v", 1),  # the free flyer's first q / v index
+    ("u1_q", 6), ("u2_q", 6), ("act_q", 6), ("u1_v", 6), ("u2_v", 6), ("act_v", 6), ("gimbal_v", 12),
+    ("parent", "nj"), ("jtype", "nj"), ("iq", "nj"), ("iv", "nj"),  # JointTable
+    ("cj1", "nc"), ("cj2", "nc"),  # the closures' joints
+], dims=("nj", "nc", "nf"))
+"""The integer array of a packed model (:func:`pack`)."""
+
+PACKED_FLOATS = Layout("packed floats", [
+    ("upper", (6, 3)), ("lower", (6, 3)), ("leg_frames", (6, 3, 3)), ("ff_rot", (3, 3)), ("ff_trans", 3),
+    ("friction", "nf"),
+    ("axis", ("nj", 3)), ("Rp", ("nj", 3, 3)), ("pp", ("nj", 3)), ("mass", "nj"), ("lever", ("nj", 3)),
+    ("inertia", ("nj", 3, 3)), ("gravity", 3),  # JointTable
+    ("cp1", ("nc", 3)), ("cp2", ("nc", 3)),  # the closures' points
+], dims=("nj", "nc", "nf"))
+"""The float array of a packed model (:func:`pack`)."""
+
+_INT_SPANS, _INT = PACKED_INTS.spans, PACKED_INTS.number  # frozen into the kernels by numba
+_FLOAT_SPANS, _FLOAT = PACKED_FLOATS.spans, PACKED_FLOATS.number
+_HEAD = PACKED_INTS.index
+
+
+class PackedModel(NamedTuple):
+    """A packed model as the kernels read it (:func:`_unpack`: views into the two arrays).
+
+    Attributes: the kernel layout of :meth:`hexkit.model.loader.HexapodModel` (upper, lower
+    (6, 3), leg_frames (6, 3, 3), ff_rot (3, 3), ff_trans (3,), ff_q, ff_v, the leg joints'
+    q / v indices (6,) each, gimbal_v (12,)), friction (nf,), the :class:`JointTable` (parent,
+    jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity) and the closures (cj1, cp1, cj2,
+    cp2: joint and point (nc, 3) of each side).
+    """
+
+    upper: np.ndarray
+    lower: np.ndarray
+    leg_frames: np.ndarray
+    ff_rot: np.ndarray
+    ff_trans: np.ndarray
+    ff_q: int
+    ff_v: int
+    u1_q: np.ndarray
+    u2_q: np.ndarray
+    act_q: np.ndarray
+    u1_v: np.ndarray
+    u2_v: np.ndarray
+    act_v: np.ndarray
+    gimbal_v: np.ndarray
+    friction: np.ndarray
+    parent: np.ndarray
+    jtype: np.ndarray
+    axis: np.ndarray
+    iq: np.ndarray
+    iv: np.ndarray
+    Rp: np.ndarray
+    pp: np.ndarray
+    mass: np.ndarray
+    lever: np.ndarray
+    inertia: np.ndarray
+    gravity: np.ndarray
+    cj1: np.ndarray
+    cp1: np.ndarray
+    cj2: np.ndarray
+    cp2: np.ndarray
+
+
 def pack(layout, friction, table, closures) -> tuple[np.ndarray, np.ndarray]:
-    """(ints, floats): the kernel layout, friction, joint table and closures as flat arrays."""
-    (upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v) = layout
-    parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity = table
-    cj1, cp1, cj2, cp2 = closures
-    nj, nc = parent.shape[0], cj1.shape[0]
-    ints = np.concatenate([[nj, nc, friction.shape[0], ff_q, ff_v], u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v,
-                           parent, jtype, iq, iv, cj1, cj2]).astype(np.int64)
-    floats = np.concatenate([np.ravel(a) for a in (upper, lower, leg_frames, ff_rot, ff_trans, friction, axis, Rp, pp,
-                                                   mass, lever, inertia, gravity, cp1, cp2)]).astype(np.float64)
-    return ints, floats
+    """(ints, floats): the kernel layout, friction, joint table and closures as flat arrays
+    (:data:`PACKED_INTS`, :data:`PACKED_FLOATS`)."""
+    names = ("upper", "lower", "leg_frames", "ff_rot", "ff_trans", "ff_q", "ff_v", "u1_q", "u2_q", "act_q", "u1_v",
+             "u2_v", "act_v", "gimbal_v")
+    values = dict(zip(names, layout))
+    values["friction"] = friction
+    values.update(zip(("parent", "jtype", "axis", "iq", "iv", "Rp", "pp", "mass", "lever", "inertia", "gravity"),
+                      table))
+    values.update(zip(("cj1", "cp1", "cj2", "cp2"), closures))
+    dims = dict(nj=values["parent"].shape[0], nc=values["cj1"].shape[0], nf=friction.shape[0])
+    values.update(dims)
+    return PACKED_INTS.pack(values, np.int64, **dims), PACKED_FLOATS.pack(values, np.float64, **dims)
 
 
-# Entries of the _unpack tuple that are not geometry: friction, mass, lever, inertia.
-_INERTIA_AND_FRICTION = (14, 22, 23, 24)
+# Fields of a packed model that are not geometry.
+_INERTIA_AND_FRICTION = ("friction", "mass", "lever", "inertia")
 
 
 def same_geometry(a: tuple, b: tuple) -> bool:
@@ -99,55 +174,62 @@ def same_geometry(a: tuple, b: tuple) -> bool:
     placements, axes, legs, closures, gravity) and differ at most in inertias and friction: the
     velocity map and joint placements of one then serve the other."""
     A, B = _unpack(*a), _unpack(*b)
-    return all(np.array_equal(x, y) for n, (x, y) in enumerate(zip(A, B)) if n not in _INERTIA_AND_FRICTION)
+    return all(np.array_equal(getattr(A, n), getattr(B, n)) for n in PackedModel._fields
+               if n not in _INERTIA_AND_FRICTION)
+
+
+@njit(cache=True)
+def _span(spans, field, dims):
+    """(start, stop) of field number ``field`` of a layout's ``spans`` for dims = (1, *sizes)."""
+    start = stop = 0
+    for d in range(len(dims)):
+        start += spans[field, 0, d] * dims[d]
+        stop += spans[field, 1, d] * dims[d]
+    return start, stop
+
+
+@njit(cache=True)
+def _ints(ints, field, dims):
+    a, b = _span(_INT_SPANS, field, dims)
+    return ints[a:b]
+
+
+@njit(cache=True)
+def _floats(floats, field, dims):
+    a, b = _span(_FLOAT_SPANS, field, dims)
+    return floats[a:b]
 
 
 @njit(cache=True)
 def _unpack(ints, floats):
-    nj, nc, nf, ff_q, ff_v = ints[0], ints[1], ints[2], ints[3], ints[4]
-    o = 5
-    u1_q = ints[o:o + 6]
-    u2_q = ints[o + 6:o + 12]
-    act_q = ints[o + 12:o + 18]
-    u1_v = ints[o + 18:o + 24]
-    u2_v = ints[o + 24:o + 30]
-    act_v = ints[o + 30:o + 36]
-    gimbal_v = ints[o + 36:o + 48]
-    o += 48
-    parent = ints[o:o + nj]
-    jtype = ints[o + nj:o + 2 * nj]
-    iq = ints[o + 2 * nj:o + 3 * nj]
-    iv = ints[o + 3 * nj:o + 4 * nj]
-    o += 4 * nj
-    cj1 = ints[o:o + nc]
-    cj2 = ints[o + nc:o + 2 * nc]
-    f = 0
-    upper = floats[f:f + 18].reshape((6, 3))
-    lower = floats[f + 18:f + 36].reshape((6, 3))
-    leg_frames = floats[f + 36:f + 90].reshape((6, 3, 3))
-    ff_rot = floats[f + 90:f + 99].reshape((3, 3))
-    ff_trans = floats[f + 99:f + 102]
-    f = 102
-    friction = floats[f:f + nf]
-    f += nf
-    axis = floats[f:f + 3 * nj].reshape((nj, 3))
-    f += 3 * nj
-    Rp = floats[f:f + 9 * nj].reshape((nj, 3, 3))
-    f += 9 * nj
-    pp = floats[f:f + 3 * nj].reshape((nj, 3))
-    f += 3 * nj
-    mass = floats[f:f + nj]
-    f += nj
-    lever = floats[f:f + 3 * nj].reshape((nj, 3))
-    f += 3 * nj
-    inertia = floats[f:f + 9 * nj].reshape((nj, 3, 3))
-    f += 9 * nj
-    gravity = floats[f:f + 3]
-    f += 3
-    cp1 = floats[f:f + 3 * nc].reshape((nc, 3))
-    cp2 = floats[f + 3 * nc:f + 6 * nc].reshape((nc, 3))
-    return (upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v,
-            friction, parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity, cj1, cp1, cj2, cp2)
+    """The :class:`PackedModel` of a packed model (views, no copies)."""
+    nj, nc = ints[_HEAD.nj], ints[_HEAD.nc]
+    d = (1, nj, nc, ints[_HEAD.nf])  # (1, *PACKED_INTS.dims)
+    return PackedModel(
+        _floats(floats, _FLOAT.upper, d).reshape((6, 3)),
+        _floats(floats, _FLOAT.lower, d).reshape((6, 3)),
+        _floats(floats, _FLOAT.leg_frames, d).reshape((6, 3, 3)),
+        _floats(floats, _FLOAT.ff_rot, d).reshape((3, 3)),
+        _floats(floats, _FLOAT.ff_trans, d),
+        ints[_HEAD.ff_q], ints[_HEAD.ff_v],
+        _ints(ints, _INT.u1_q, d), _ints(ints, _INT.u2_q, d), _ints(ints, _INT.act_q, d),
+        _ints(ints, _INT.u1_v, d), _ints(ints, _INT.u2_v, d), _ints(ints, _INT.act_v, d),
+        _ints(ints, _INT.gimbal_v, d),
+        _floats(floats, _FLOAT.friction, d),
+        _ints(ints, _INT.parent, d), _ints(ints, _INT.jtype, d),
+        _floats(floats, _FLOAT.axis, d).reshape((nj, 3)),
+        _ints(ints, _INT.iq, d), _ints(ints, _INT.iv, d),
+        _floats(floats, _FLOAT.Rp, d).reshape((nj, 3, 3)),
+        _floats(floats, _FLOAT.pp, d).reshape((nj, 3)),
+        _floats(floats, _FLOAT.mass, d),
+        _floats(floats, _FLOAT.lever, d).reshape((nj, 3)),
+        _floats(floats, _FLOAT.inertia, d).reshape((nj, 3, 3)),
+        _floats(floats, _FLOAT.gravity, d),
+        _ints(ints, _INT.cj1, d),
+        _floats(floats, _FLOAT.cp1, d).reshape((nc, 3)),
+        _ints(ints, _INT.cj2, d),
+        _floats(floats, _FLOAT.cp2, d).reshape((nc, 3)),
+    )
 
 
 @njit(cache=True)

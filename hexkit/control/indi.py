@@ -44,15 +44,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._kernel.layout import ControllerKind, ControllerParams
 from .._kernel.tree import spd_solve
-from ..devices.actuators import ActuatorParams, LagActuator
+from ..devices.actuators import ActuatorParams, IntervalForces, LagActuator
 from ..devices.filters import ButterworthLowPass
 from ..devices.sensors import SensorParams
 from ..errors import ParameterError, SingularPoseError, UnknownOptionError
 from ..model.kinematics import Pose
 from ..model.loader import HexapodModel
-from .nominal import NominalG  # the G_n options live in hexkit.control.nominal
-from .protocol import LoopGains
+from .nominal import G_SOURCES, NominalG  # the G_n options live in hexkit.control.nominal
+from .protocol import FEEDFORWARDS, LoopGains
 
 __all__ = ["F0_TIMINGS", "IndiController", "resolve_f0"]
 
@@ -191,9 +192,7 @@ class IndiController:
 
     def step(self, measurement, reference) -> np.ndarray:
         if self.g_source == "neutral":
-            if self._G_neutral is None:
-                self._G_neutral = self.nominal_effectiveness(self._neutral)
-            G = self._G_neutral
+            G = self._neutral_G()
         else:
             pose = measurement.pose if self.g_source == "state" else reference.pose
             G = self.nominal_effectiveness(pose)
@@ -212,3 +211,71 @@ class IndiController:
             self._intervals.append(self._actuator.advance(F, self.dt))
             del self._intervals[0]
         return F
+
+    # -- the compiled loop's interface (hexkit._kernel.layout)
+    @property
+    def kernel_kind(self) -> ControllerKind | None:
+        """:attr:`~hexkit._kernel.layout.ControllerKind.INDI` for this class; None for a subclass,
+        which may change ``step`` (the compiled loop would not run the change)."""
+        return ControllerKind.INDI if type(self) is IndiController else None
+
+    @property
+    def filter(self) -> ButterworthLowPass | None:
+        """The F_0 filter (None: unfiltered F_0)."""
+        return self._filter
+
+    def _neutral_G(self) -> np.ndarray:
+        if self._G_neutral is None:
+            self._G_neutral = self.nominal_effectiveness(self._neutral)
+        return self._G_neutral
+
+    def kernel_params(self, plant) -> ControllerParams:
+        """Configuration, nominal model and fixed arrays for the compiled loop. ``plant`` is the
+        simulation's (a :class:`hexkit.model.dynamics.ReducedDynamics`); with the platform-only
+        G_n only the geometry of the nominal model counts, and ``plant`` serves when it is of
+        this controller's hexapod."""
+        from ..model.dynamics import ReducedDynamics
+
+        window = sorted(self._weights)
+        config = {"feedforward": FEEDFORWARDS.index(self.gains.feedforward), "g_source": G_SOURCES.index(self.g_source),
+                  "g_model": 0 if self.g_model == "full" else 1, "kp": self.gains.kp, "kd": self.gains.kd,
+                  "f0_window": window != [1], "f0_delay": window[0] - 1, "f0_model": self._actuator is not None,
+                  "f0_filter": self._filter is not None, "f0_end": self._true_acc or self.f0_timing == "last"}
+        if self._actuator is not None:
+            a = self._actuator
+            config.update(ctrl_tau=a.tau, ctrl_rate=a.rate, ctrl_limit=a.limit)
+        G_fixed, mass = np.zeros((6, 6)), np.zeros(13)
+        if self.g_source == "neutral":
+            G_fixed = np.ascontiguousarray(self._neutral_G(), dtype=float)
+        if self._G.plant is not None:
+            nominal = self._G.plant
+        else:  # the platform model needs the controller's geometry only (H)
+            nominal = plant if self.hexapod is plant.hexapod else ReducedDynamics(self.hexapod)
+            mp = self._G.mass_properties
+            mass = np.concatenate([[mp.platform_mass], mp.platform_cog, np.ravel(mp.platform_inertia)])
+        return ControllerParams(config, nominal, G_fixed, mass)
+
+    def kernel_state(self) -> dict:
+        """The state for the compiled loop, keyed by :class:`hexkit._kernel.layout.ControllerArrays`
+        fields (copies): the command history, the actuator model's interval forces and force,
+        the F_0 filter's state and coefficients."""
+        state = {"history": np.array(self._history, dtype=float)}
+        if self._actuator is not None:
+            state["intervals"] = np.array([[iv.start, iv.rising, iv.falling, iv.end] for iv in self._intervals],
+                                          dtype=float)
+            state["model_force"] = np.asarray(self._actuator.force, dtype=float).copy()
+        if self._filter is not None:
+            state.update(filter_z=self._filter.kernel_state(), b=self._filter.b.copy(), a=self._filter.a.copy())
+        return state
+
+    def load_kernel_state(self, arrays) -> None:
+        """Take the state back from the compiled loop's :class:`hexkit._kernel.layout.ControllerArrays`
+        (and its last G_n, when a sample set it)."""
+        if np.isfinite(arrays.G_last).all():
+            self.last_G = arrays.G_last.copy()
+        self._history = [row.copy() for row in arrays.history]
+        if self._actuator is not None:
+            self._intervals = [IntervalForces(*(r.copy() for r in iv)) for iv in arrays.intervals]
+            self._actuator.force = arrays.model_force.copy()
+        if self._filter is not None:
+            self._filter.load_kernel_state(arrays.filter_z)

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._kernel.layout import ControllerKind, ControllerParams
 from ..errors import SingularPoseError
 from ..model.dynamics import ReducedDynamics
 from ..model.kinematics import Pose, Twist, forward_kinematics, inverse_kinematics, leg_jacobian
 from ..model.loader import HexapodModel
-from .protocol import LoopGains
+from .protocol import FEEDFORWARDS, LoopGains
 
 __all__ = ["NdiController"]
 
@@ -57,3 +58,32 @@ class NdiController:
             return np.linalg.solve(G, nu - acc.leg)
         except np.linalg.LinAlgError:
             raise SingularPoseError(f"nominal G is singular at t = {measurement.t:.4f} s") from None
+
+    # -- the compiled loop's interface (hexkit._kernel.layout)
+    @property
+    def kernel_kind(self) -> ControllerKind | None:
+        """:attr:`~hexkit._kernel.layout.ControllerKind.NDI` for this class; None for a subclass,
+        which may change ``step`` (the compiled loop would not run the change)."""
+        return ControllerKind.NDI if type(self) is NdiController else None
+
+    filter = None
+    """No F_0 filter."""
+
+    def kernel_params(self, plant) -> ControllerParams:
+        """Configuration and nominal model for the compiled loop (``plant``, the simulation's, is
+        not used)."""
+        config = {"feedforward": FEEDFORWARDS.index(self.gains.feedforward), "kp": self.gains.kp, "kd": self.gains.kd}
+        return ControllerParams(config, self._plant, np.zeros((6, 6)), np.zeros(13))
+
+    def kernel_state(self) -> dict:
+        """The last forward-kinematics pose (the next solve's start), keyed by
+        :class:`hexkit._kernel.layout.ControllerArrays` fields (copies)."""
+        return {"fk_position": np.array(self._pose.position, dtype=float),
+                "fk_rotation": np.array(self._pose.rotation, dtype=float)}
+
+    def load_kernel_state(self, arrays) -> None:
+        """Take the state back from the compiled loop's :class:`hexkit._kernel.layout.ControllerArrays`
+        (and its last G, when a sample set it)."""
+        if np.isfinite(arrays.G_last).all():
+            self.last_G = arrays.G_last.copy()
+        self._pose = Pose(arrays.fk_position.copy(), arrays.fk_rotation.copy())

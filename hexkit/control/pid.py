@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from .._kernel.layout import ControllerKind, ControllerParams
 from ..errors import SingularPoseError
 from ..model.dynamics import ReducedDynamics
 from ..model.effectiveness import effectiveness_pinocchio
@@ -56,3 +57,33 @@ class PidController:
             except np.linalg.LinAlgError:
                 raise SingularPoseError(f"G is singular at the reference pose, t = {measurement.t:.4f} s") from None
         return F
+
+    # -- the compiled loop's interface (hexkit._kernel.layout)
+    @property
+    def kernel_kind(self) -> ControllerKind | None:
+        """:attr:`~hexkit._kernel.layout.ControllerKind.PID` for this class; None for a subclass,
+        which may change ``step`` (the compiled loop would not run the change)."""
+        return ControllerKind.PID if type(self) is PidController else None
+
+    filter = None
+    """No filter."""
+
+    def kernel_params(self, plant) -> ControllerParams:
+        """Configuration and nominal model (for the feed-forward) for the compiled loop
+        (``plant``, the simulation's, is not used)."""
+        config = {"pid_ff": self.gains.gravity_feedforward, "kp": self.kp, "kd": self.kd, "ki": self.ki}
+        return ControllerParams(config, self._plant, np.zeros((6, 6)), np.zeros(13))
+
+    def kernel_state(self) -> dict:
+        """[integral (6) [m s], last sample time [s], 1 if there is one] (8,), keyed by
+        :class:`hexkit._kernel.layout.ControllerArrays` fields."""
+        pid = np.zeros(8)
+        pid[:6] = self._integral
+        if self._last_t is not None:
+            pid[6], pid[7] = self._last_t, 1.0
+        return {"pid": pid}
+
+    def load_kernel_state(self, arrays) -> None:
+        """Take the state back from the compiled loop's :class:`hexkit._kernel.layout.ControllerArrays`."""
+        self._integral = arrays.pid[:6].copy()
+        self._last_t = float(arrays.pid[6]) if arrays.pid[7] else None

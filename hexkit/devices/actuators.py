@@ -22,6 +22,7 @@ from typing import Callable, NamedTuple, Protocol
 
 import numpy as np
 
+from .._kernel.layout import ActuatorKind
 from ..errors import ParameterError, UnknownOptionError
 from ..model.state import normalise_quaternion
 
@@ -260,6 +261,23 @@ class LagActuator:
         self.force = np.asarray(out.end, dtype=float).copy()
         return out
 
+    # -- the compiled loop's interface (hexkit._kernel.layout)
+    kernel_kind = ActuatorKind.LAG
+    """The compiled loop runs it as the closed-form lag (:class:`hexkit._kernel.layout.ActuatorKind`)."""
+
+    def kernel_config(self) -> dict:
+        """Time constant [s], rate limit [N/s] and force limit [N], keyed by configuration names."""
+        return {"act_tau": self.tau, "act_rate": self.rate, "act_limit": self.limit}
+
+    def kernel_state(self) -> dict:
+        """The force (6,) [N], keyed by :class:`hexkit._kernel.layout.ActuatorArrays` fields (a copy)."""
+        return {"lag_force": np.asarray(self.force, dtype=float).copy()}
+
+    def load_kernel_state(self, arrays, force: np.ndarray) -> None:
+        """Take the state back from the compiled loop's :class:`hexkit._kernel.layout.ActuatorArrays`
+        (``force``, the applied force, is the same here)."""
+        self.force = arrays.lag_force.copy()
+
     def drive(self, plant, x: np.ndarray, command: np.ndarray, t: float, dt: float,
               substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The :class:`Actuator` step: the lag's force depends on time only, so each RK4 step
@@ -278,7 +296,13 @@ class LagActuator:
 
 
 class Actuator(Protocol):
-    """What the simulation needs of an actuator: ``reset``, the applied ``force`` and ``drive``."""
+    """What the simulation needs of an actuator: ``reset``, the applied ``force`` and ``drive``.
+
+    To run on the compiled loop an actuator also declares ``kernel_kind`` (an
+    :class:`hexkit._kernel.layout.ActuatorKind`), ``kernel_config()``, ``kernel_state()`` and
+    ``load_kernel_state(arrays, force)`` (:mod:`hexkit._kernel.layout`); without them
+    :meth:`hexkit.sim.simulation.Simulation.run` uses the Python loop.
+    """
 
     force: np.ndarray
 
@@ -302,6 +326,22 @@ class IdealActuator:
 
     def reset(self, force: np.ndarray, leg_rates: np.ndarray | None = None) -> None:
         self.force = np.asarray(force, dtype=float).copy()
+
+    # -- the compiled loop's interface (hexkit._kernel.layout)
+    kernel_kind = ActuatorKind.IDEAL
+    """The compiled loop applies the command (:class:`hexkit._kernel.layout.ActuatorKind`)."""
+
+    def kernel_config(self) -> dict:
+        """No configuration."""
+        return {}
+
+    def kernel_state(self) -> dict:
+        """No state in the compiled loop."""
+        return {}
+
+    def load_kernel_state(self, arrays, force: np.ndarray) -> None:
+        """After the compiled loop, hold its last applied ``force`` (6,) [N] (copied)."""
+        self.force = np.array(force, dtype=float)
 
     def drive(self, plant, x: np.ndarray, command: np.ndarray, t: float, dt: float,
               substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
@@ -394,6 +434,27 @@ class HydraulicActuator:
         dz[:n] = (c - x_v) / self.tau_v
         dz[n:] = self.c_p * (Q - h.piston_area_m2 * leg_rates - h.leakage_m3_per_s_Pa * P_L)
         return dz
+
+    # -- the compiled loop's interface (hexkit._kernel.layout)
+    kernel_kind = ActuatorKind.HYDRAULIC
+    """The compiled loop integrates it with the plant (:class:`hexkit._kernel.layout.ActuatorKind`)."""
+
+    def kernel_config(self) -> dict:
+        """The model's constants (SI), keyed by configuration names."""
+        h = self.h
+        return {"hyd_ff": h.velocity_feedforward, "act_limit": self.limit, "hyd_area": h.piston_area_m2,
+                "hyd_ps": h.supply_pressure_Pa, "hyd_qn": h.rated_flow_m3_per_s, "hyd_dpn": h.rated_pressure_drop_Pa,
+                "hyd_kq": self.k_q, "hyd_cp": self.c_p, "hyd_kf": self.K_F, "hyd_tauv": self.tau_v,
+                "hyd_leak": h.leakage_m3_per_s_Pa}
+
+    def kernel_state(self) -> dict:
+        """The state z (12,), keyed by :class:`hexkit._kernel.layout.ActuatorArrays` fields (a copy)."""
+        return {"hydraulic_z": np.asarray(self.z, dtype=float).copy()}
+
+    def load_kernel_state(self, arrays, force: np.ndarray) -> None:
+        """Take the state back from the compiled loop's :class:`hexkit._kernel.layout.ActuatorArrays`
+        (``force``, the applied force, follows from it)."""
+        self.z = arrays.hydraulic_z.copy()
 
     def drive(self, plant, x: np.ndarray, command: np.ndarray, t: float, dt: float,
               substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._kernel.layout import FILTER_BIQUAD
 from ..errors import ParameterError
 
 __all__ = ["ButterworthLowPass", "butterworth_coefficients"]
@@ -86,3 +87,18 @@ class ButterworthLowPass:
     def state(self) -> np.ndarray:
         """A copy of the internal state (order, channels), in scipy's ``lfilter`` ``zi`` layout."""
         return self._z.copy()
+
+    # -- the compiled loop's interface (hexkit._kernel.layout)
+    @property
+    def kernel_kind(self) -> str | None:
+        """The compiled loop's filter kind (:data:`hexkit._kernel.layout.FILTER_BIQUAD` for order
+        2), or None: it cannot run this filter."""
+        return FILTER_BIQUAD if self.order == 2 else None
+
+    def kernel_state(self) -> np.ndarray:
+        """A copy of the state (order, channels) for the compiled loop (:meth:`state`)."""
+        return self.state()
+
+    def load_kernel_state(self, z: np.ndarray) -> None:
+        """Take the state (order, channels) back from the compiled loop (copied)."""
+        self._z = np.array(z, dtype=float)

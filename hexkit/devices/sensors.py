@@ -262,3 +262,37 @@ class LegSensor:
         if self.filter is not None:
             acc = self.filter.step(acc)
         return Measurement(t, y0, Ld_est, acc, pose, imu)
+
+    # -- the compiled loop's interface (hexkit._kernel.layout)
+    def kernel_config(self) -> dict:
+        """The sensor's configuration values, keyed by the names of
+        :data:`hexkit._kernel.layout.CONFIG_INT` / :data:`~hexkit._kernel.layout.CONFIG_FLOAT`."""
+        p = self.params
+        return {"sensor_true": p.acceleration == "true", "delay": p.delay_samples, "noise": p.noise_std > 0,
+                "sensor_filter": self.filter is not None, "quant": p.quantisation}
+
+    def kernel_state(self) -> dict:
+        """The state for the compiled loop, keyed by :class:`hexkit._kernel.layout.SensorArrays`
+        fields (all but ``noise``, :meth:`kernel_noise`); copies."""
+        hist = np.zeros((3 + self.params.delay_samples, 6))
+        if self._hist:
+            hist[:len(self._hist)] = np.array(self._hist)
+        flt = self.filter
+        return {"history": hist, "rows": np.array([len(self._hist)], dtype=np.int64),
+                "filter_z": np.zeros((2, 6)) if flt is None else flt.kernel_state(),
+                "b": np.zeros(3) if flt is None else flt.b.copy(), "a": np.zeros(3) if flt is None else flt.a.copy(),
+                "bias": np.broadcast_to(self._bias, (6,)).copy()}
+
+    def load_kernel_state(self, arrays) -> None:
+        """Take the state back from the compiled loop's :class:`hexkit._kernel.layout.SensorArrays`."""
+        self._hist = [row.copy() for row in arrays.history[:int(arrays.rows[0])]]
+        if self.filter is not None:
+            self.filter.load_kernel_state(arrays.filter_z)
+
+    def kernel_noise(self, n: int) -> np.ndarray:
+        """The length noise of the next ``n`` samples (n, 6) [m], drawn from the sensor's own
+        generator in the order :meth:`measure` draws it; (0, 6) when the sensor adds none."""
+        p = self.params
+        if p.noise_std and p.acceleration != "true":
+            return self._rng.normal(0.0, p.noise_std, size=(n, 6))
+        return np.zeros((0, 6))

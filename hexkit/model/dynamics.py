@@ -248,6 +248,13 @@ class ReducedDynamics(ConstrainedDynamics):
         self._ddq = np.empty(nv)
         self._aux = np.zeros(37)  # G (row-major) and the closure gap of the last evaluation
 
+    @property
+    def packed(self) -> tuple[np.ndarray, np.ndarray]:
+        """The model as the kernels take it: (ints, floats) of :func:`hexkit._kernel.packed.pack`
+        (layouts :data:`~hexkit._kernel.packed.PACKED_INTS` / :data:`~hexkit._kernel.packed.PACKED_FLOATS`);
+        not copies, do not write."""
+        return self._ints, self._floats
+
     def _call(self, x, F0, Fm, F1, dt: float, mode: int, t: float) -> np.ndarray:
         from .._kernel.packed import packed_eval
 

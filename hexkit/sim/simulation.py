@@ -224,7 +224,7 @@ class Simulation:
             Ldd = acc.leg
             platform = (pose.rotation, twist.omega, acc.linear, acc.angular)
         if self.verify_every and self.k % self.verify_every == 0:
-            self._verify(t)
+            self.verify_plant(t)
         err = np.abs(reference.L - L)
         g = h.geometry
         out = (L < g.min_length) | (L > g.max_length)
@@ -278,8 +278,13 @@ class Simulation:
         r, i = cache[2], k - cache[1]
         return ReferenceSample(t, r.L[i], r.Ld[i], r.Ldd[i], Pose(r.position[i], r.rotation[i]))
 
-    def _verify(self, t: float) -> None:
-        """Cross-check the compiled plant against ``pin.constraintDynamics`` at the current state."""
+    def verify_plant(self, t: float) -> None:
+        """Cross-check the compiled plant against ``pin.constraintDynamics`` at the current state
+        (time ``t`` [s] for the message).
+
+        Raises:
+            DivergenceError: the relative disagreement is above ``verify_tol``.
+        """
         rel = self.plant.verify(self.x, self.F, self._reference_plant)
         self.n_verified += 1
         self.max_mismatch = max(self.max_mismatch, rel)
