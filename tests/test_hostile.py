@@ -506,7 +506,7 @@ def _running(pid: int) -> bool:
 
 def test_killed_sweep_leaves_no_orphaned_workers(tmp_path):
     """SIGKILL of a sweep while its two workers compute: every worker exits within 10 s."""
-    psutil = pytest.importorskip("psutil")
+    pytest.importorskip("psutil")
     env = dict(os.environ, PYTHONPATH=str(Path(hk.__file__).parents[1]))
     p = subprocess.Popen([sys.executable, "-m", "hexkit", "sweep", "--scenario", "paper-nominal", "--axis",
                           "rate_hz", "--values", "500", "600", "--duration", "60", "--workers", "2",

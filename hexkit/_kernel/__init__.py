@@ -7,25 +7,32 @@ evaluates the plant through it, the engine (:mod:`hexkit.sim.engine`) packs comp
 It sits below :mod:`hexkit.model` rather than inside :mod:`hexkit.sim` because the model's own
 forward kinematics and :class:`~hexkit.model.dynamics.ReducedDynamics` call its plant kernels;
 inside ``sim`` those would be upward imports.
-
-The interface of the compiled loop is declared in :mod:`hexkit._kernel.layout` (numba-free, so the
-components import it cheaply): the named layouts of its flat arrays, the kinds of controller,
-actuator and filter it runs, its :class:`~hexkit._kernel.layout.Status` codes and the named
-arrays each component contributes. A component plugs in by declaring its ``kernel_*`` methods
-(listed there); :mod:`hexkit.sim.engine` reads nothing else of it.
 """
 
 from .._lazy import attach
 
 __getattr__, __dir__, __all__ = attach(__name__, {
+    "ActuatorArrays": "layout",
+    "ActuatorKind": "layout",
+    "CONFIG_FLOAT": "layout",
+    "CONFIG_INT": "layout",
+    "ControllerArrays": "layout",
+    "ControllerKind": "layout",
+    "ControllerParams": "layout",
+    "FILTER_BIQUAD": "layout",
     "JOINT_CODES": "reduced",
     "JointTable": "packed",
     "Layout": "layout",
+    "PACKED_FLOATS": "packed",
+    "PACKED_INTS": "packed",
     "PackedModel": "packed",
+    "SensorArrays": "layout",
     "Status": "layout",
     "cholesky": "tree",
     "closure_gap": "reduced",
+    "configure": "layout",
     "effectiveness_of": "packed",
+    "int_codes": "layout",
     "joint_forces": "tree",
     "pack": "packed",
     "packed_eval": "packed",

@@ -188,10 +188,10 @@ class ConstrainedDynamics:
 _ANNOUNCED: set[str] = set()
 
 
-def _announce_compilation(what: str = "plant") -> None:
+def announce_compilation(what: str = "plant") -> None:
     """Say so on stderr, once per process and kernel, when a compiled kernel is not in numba's
     cache yet (the first run on a machine compiles it: the plant about 15 s, the closed loop
-    about 30 s). numba caches next to the package (``hexkit/__pycache__``) or, for a
+    about 30 s). numba caches next to the kernels (``hexkit/_kernel/__pycache__``) or, for a
     read-only install, in its user-wide cache (``NUMBA_CACHE_DIR`` if set, else the platform's
     user cache directory, e.g. ``~/.cache/numba``).
 
@@ -234,7 +234,7 @@ class ReducedDynamics(ConstrainedDynamics):
     def __init__(self, hexapod: HexapodModel, friction: FrictionParams | None = None):
         from .._kernel.packed import JointTable, pack
 
-        _announce_compilation()
+        announce_compilation()
         super().__init__(hexapod, friction)
         cms = hexapod.constraint_models
         closures = (np.array([cm.joint1_id for cm in cms], dtype=np.int64),

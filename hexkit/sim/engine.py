@@ -90,9 +90,9 @@ class CompiledLoop:
 
     def __init__(self, sim):
         from .._kernel.packed import same_geometry
-        from ..model.dynamics import _announce_compilation
+        from ..model.dynamics import announce_compilation
 
-        _announce_compilation("loop")
+        announce_compilation("loop")
 
         self.sim = sim
         c, act = sim.controller, sim.actuator
