@@ -3,7 +3,6 @@
 The frozen parameter types (:class:`hexkit.sim.scenarios.Scenario`, the trajectories) check their
 fields against these when they are built, which happens on ``import hexkit.sim.scenarios``; keeping the names here lets
 ``hexkit scenarios`` list the presets without loading Pinocchio or numba.
-:mod:`hexkit.model.dynamics` and :mod:`hexkit.sim.simulation` re-export them.
 """
 
 from __future__ import annotations
@@ -11,8 +10,7 @@ from __future__ import annotations
 __all__ = ["DOFS", "PLANTS", "STARTS"]
 
 DOFS = ("x", "y", "z", "roll", "pitch", "yaw")
-"""The platform's degrees of freedom, in the order of every offset vector [m, m, m, rad, rad, rad]
-(:mod:`hexkit.studies.workspace` and :mod:`hexkit.motion.trajectories` re-export it)."""
+"""The platform's degrees of freedom, in the order of every offset vector [m, m, m, rad, rad, rad]"""
 
 PLANTS = ("kernel", "pinocchio")
 """Plants of :func:`hexkit.model.dynamics.make_plant`: the compiled reduced-coordinate kernel,

@@ -234,3 +234,49 @@ def test_optional_dependencies_come_through_the_lazy_module():
                 [n.module] if isinstance(n, ast.ImportFrom) and not n.level and n.module else [])
             found += [f"{m}: {x}" for x in names if x.split(".")[0] in OPTIONAL]
     assert found == []
+
+
+# Modules that `hexkit --help`, `--version`, `scenarios` and every `hexkit X --help` load
+# (measured with sys.modules after each command, round 3): they keep Pinocchio, numba, scipy and
+# matplotlib out by importing the rest of the library inside the functions that need it.
+LIGHT_PATH = {
+    "hexkit", "hexkit._kernel", "hexkit._kernel.fastmath", "hexkit._kernel.layout", "hexkit._lazy",
+    "hexkit._version", "hexkit.choices", "hexkit.cli", "hexkit.cli._executors", "hexkit.cli.budget",
+    "hexkit.cli.certify", "hexkit.cli.condition", "hexkit.cli.cue", "hexkit.cli.paper", "hexkit.cli.scenarios",
+    "hexkit.cli.simulate", "hexkit.cli.sweep", "hexkit.cli.urdf", "hexkit.cli.view", "hexkit.control",
+    "hexkit.control.nominal", "hexkit.control.protocol", "hexkit.devices", "hexkit.devices.actuators",
+    "hexkit.devices.filters", "hexkit.devices.sensors", "hexkit.errors", "hexkit.io", "hexkit.model",
+    "hexkit.model.params", "hexkit.model.rotations", "hexkit.model.state", "hexkit.motion",
+    "hexkit.motion.trajectories", "hexkit.progress", "hexkit.sim", "hexkit.sim.loops", "hexkit.sim.scenarios",
+    "hexkit.studies", "hexkit.studies.plan", "hexkit.studies.pose_sets", "hexkit.validate", "hexkit.viewer",
+    "hexkit.viewer.app",
+}
+
+
+def test_imports_inside_functions_only_where_they_keep_commands_light():
+    """An import of a hexkit module inside a function is there to keep a light command light:
+    only modules on the light path (LIGHT_PATH) have them, or they are conditional (inside an
+    ``if`` or ``try``, e.g. a kernel only some runs need); elsewhere imports sit at the top."""
+    found = []
+    for m, f in MODULES.items():
+        if m in LIGHT_PATH:
+            continue
+        tree = ast.parse(f.read_text())
+        for fn in ast.walk(tree):
+            if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                found += [f"{m}:{n.lineno}" for n in fn.body if isinstance(n, ast.ImportFrom) and n.level]
+    assert found == []
+
+
+def test_light_path_modules_load_nothing_heavy():
+    """The modules of LIGHT_PATH import, all together in a fresh interpreter, neither Pinocchio
+    nor numba nor scipy nor matplotlib (the premise of the rule above)."""
+    import subprocess
+    import sys
+
+    code = ("import importlib, sys\n" + "".join(f"importlib.import_module({m!r})\n" for m in sorted(LIGHT_PATH))
+            + "print(','.join(m for m in ('pinocchio', 'numba', 'scipy', 'matplotlib', 'viser') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         env={"PYTHONPATH": str(PACKAGE.parent), "PATH": "/usr/bin:/bin"})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == ""

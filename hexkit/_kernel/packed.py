@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..errors import ModelError
 from .layout import Layout
 from .reduced import JOINT_CODES, _placements, closure_gap, reduced_derivative, reduced_rk4
 from .tree import cholesky, njit, tree_map
@@ -41,8 +42,6 @@ class JointTable:
     _AXES = {"RX": 0, "RY": 1, "RZ": 2, "PX": 0, "PY": 1, "PZ": 2}
 
     def __init__(self, model):
-        from ..errors import ModelError
-
         nj = model.njoints
         self.parent = np.zeros(nj, dtype=np.int64)
         self.jtype = np.zeros(nj, dtype=np.int64)

@@ -15,6 +15,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._version import __version__
+from ..io import atomic_write
+from ..model.loader import load
+from ..studies.pose_sets import DEFAULT_RANGES, parse_range
+from ..studies.workspace import conditioning_map, random_offsets, sample_workspace
+from . import ROBOTS, serial_conditioning
+
 __all__ = ["RobotReport", "robot_report"]
 
 HEXAPOD_POSES = 2000  # random hexapod poses the arm is compared with
@@ -43,8 +50,6 @@ class RobotReport:
     wall_time_s: float = 0.0
 
     def to_json(self) -> dict:
-        from .._version import __version__
-
         m = self.map
         lo, med, hi = _stats(m.cond)
         ref_sv = m.reference_singular_values
@@ -81,8 +86,6 @@ class RobotReport:
             f"{h['cond_max']:>11.2f}{'(see hexkit condition)':>25}"])
 
     def write_csv(self, path) -> None:
-        from ..io import atomic_write
-
         m = self.map
         with atomic_write(path, "w", newline="") as fh:
             wr = csv.writer(fh)
@@ -101,10 +104,6 @@ def robot_report(name: str, n: int = 1000, seed: int = 0, hexapod=None) -> Robot
     """
     import time
 
-    from ..model.loader import load
-    from ..studies.pose_sets import DEFAULT_RANGES, parse_range
-    from ..studies.workspace import conditioning_map, random_offsets, sample_workspace
-    from . import ROBOTS, serial_conditioning
 
     start = time.perf_counter()
     m = serial_conditioning(name, n, seed)

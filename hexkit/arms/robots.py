@@ -17,7 +17,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from ..errors import HexkitError, ModelError, ParameterError, UnknownOptionError
-from ..validate import finite_array, number
+from ..validate import MAX_POSES, finite_array, integer, number
 
 __all__ = ["ROBOTS", "SerialRobot", "add_payload", "load_robot", "load_serial_robot", "mass_matrix",
            "random_configurations", "robots_dir", "scale_inertias"]
@@ -196,8 +196,6 @@ def configuration(model, angles: np.ndarray) -> np.ndarray:
 def random_configurations(model, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """``n`` joint configurations uniform within the joint limits, and the reference one (the
     middle of each range): (angles (n, nv) [rad or m], reference (nv,))."""
-    from ..validate import MAX_POSES, integer
-
     n = integer(n, "random", minimum=1, maximum=MAX_POSES)
     lo, hi = _joint_ranges(model)
     rng = np.random.default_rng(integer(seed, "seed", minimum=0))

@@ -50,8 +50,10 @@ from ..devices.actuators import ActuatorParams, IntervalForces, LagActuator
 from ..devices.filters import ButterworthLowPass
 from ..devices.sensors import SensorParams
 from ..errors import ParameterError, SingularPoseError, UnknownOptionError
+from ..model.dynamics import ReducedDynamics
 from ..model.kinematics import Pose
 from ..model.loader import HexapodModel
+from ..validate import limited
 from .nominal import G_SOURCES, NominalG  # the G_n options live in hexkit.control.nominal
 from .protocol import FEEDFORWARDS, LoopGains
 
@@ -97,8 +99,6 @@ class IndiController:
                  g_model: str = "full", mass_scale: float = 1.0, sensor: SensorParams = SensorParams(),
                  synchronised: bool = True, rate_hz: float = 1000.0, actuator: ActuatorParams | None = None,
                  f0_timing: str | None = None, f0_filter: bool | None = None, nominal: NominalG | None = None):
-        from ..validate import limited
-
         if nominal is None:
             nominal = NominalG(g_source, g_model, mass_scale)
         elif (g_source, g_model, mass_scale) != ("state", "full", 1.0):
@@ -234,8 +234,6 @@ class IndiController:
         simulation's (a :class:`hexkit.model.dynamics.ReducedDynamics`); with the platform-only
         G_n only the geometry of the nominal model counts, and ``plant`` serves when it is of
         this controller's hexapod."""
-        from ..model.dynamics import ReducedDynamics
-
         window = sorted(self._weights)
         config = {"feedforward": FEEDFORWARDS.index(self.gains.feedforward), "g_source": G_SOURCES.index(self.g_source),
                   "g_model": 0 if self.g_model == "full" else 1, "kp": self.gains.kp, "kd": self.gains.kd,

@@ -21,8 +21,10 @@ from typing import Callable, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from .._kernel.packed import JointTable, pack, packed_eval
 from .._kernel.tree import joint_forces, platform_rates, tree_state
-from ..errors import HexkitError
+from ..choices import PLANTS
+from ..errors import HexkitError, UnknownOptionError
 from .kinematics import Pose, Twist, checked_pose, configuration, inverse_kinematics, platform_state
 from .loader import HexapodModel
 from .params import FrictionParams
@@ -38,7 +40,6 @@ __all__ = [
 ]
 
 
-from ..choices import PLANTS  # noqa: E402 (the names live where scenarios import them light)
 
 
 class PlantAcceleration(NamedTuple):
@@ -232,8 +233,6 @@ class ReducedDynamics(ConstrainedDynamics):
     """
 
     def __init__(self, hexapod: HexapodModel, friction: FrictionParams | None = None):
-        from .._kernel.packed import JointTable, pack
-
         announce_compilation()
         super().__init__(hexapod, friction)
         cms = hexapod.constraint_models
@@ -256,8 +255,6 @@ class ReducedDynamics(ConstrainedDynamics):
         return self._ints, self._floats
 
     def _call(self, x, F0, Fm, F1, dt: float, mode: int, t: float) -> np.ndarray:
-        from .._kernel.packed import packed_eval
-
         x = np.asarray(x, dtype=float)
         out = np.empty(13)
         code = packed_eval(self._ints, self._floats, x, F0, Fm, F1, dt, mode, out, self._T, self._Mred, self._ddq,
@@ -328,8 +325,6 @@ class ReducedDynamics(ConstrainedDynamics):
 def make_plant(hexapod: HexapodModel, friction: FrictionParams | None = None, plant: str = "kernel"):
     """The plant named ``plant``: "kernel" (:class:`ReducedDynamics`, compiled) or
     "pinocchio" (:class:`ConstrainedDynamics`, ``pin.constraintDynamics``)."""
-    from ..errors import UnknownOptionError
-
     if plant == "kernel":
         return ReducedDynamics(hexapod, friction)
     if plant == "pinocchio":

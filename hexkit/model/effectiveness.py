@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..validate import vector
 from .batch import platform_mass_batch, reduce_to_legs
 from .dynamics import ConstrainedDynamics
 from .kinematics import Pose, Twist, inverse_kinematics, leg_jacobian
@@ -54,8 +55,6 @@ def conditioning(G: np.ndarray) -> Conditioning:
     Raises:
         ParameterError: G is not a finite square matrix.
     """
-    from ..validate import vector
-
     n = np.shape(G)[0] if np.ndim(G) == 2 else 0
     G = vector(G, "G", (n, n)) if n else vector(G, "G", (6, 6))
     sv = np.linalg.svd(G, compute_uv=False)

@@ -18,8 +18,9 @@ import pinocchio as pin
 from .._kernel.fastmath import cross_rows, skew
 from .._kernel.tree import fk_newton, pose_defect, tree_state
 from ..errors import ConvergenceError, ParameterError, SingularPoseError, StrokeError
+from ..validate import integer, number, rotation, vector
 from .loader import HexapodModel
-from .rotations import euler_to_rotation  # re-exported: the convention lives there
+from .rotations import euler_to_rotation
 
 __all__ = [
     "ForwardKinematicsResult",
@@ -95,8 +96,6 @@ def pose_from_offset(hexapod: HexapodModel, offset) -> Pose:
     Raises:
         ParameterError: ``offset`` is not six finite numbers.
     """
-    from ..validate import vector
-
     offset = vector(offset, "offset", 6)
     g = hexapod.geometry
     return Pose(g.neutral_position + offset[:3], euler_to_rotation(*offset[3:]) @ g.neutral_rotation)
@@ -111,7 +110,6 @@ def checked_pose(pose, field: str = "pose") -> Pose:
         if (type(p) is np.ndarray and type(R) is np.ndarray and p.shape == (3,) and R.shape == (3, 3)
                 and p.dtype == np.float64 and R.dtype == np.float64 and 0.0 <= pose_defect(p, R) <= 1e-6):
             return pose
-    from ..validate import rotation, vector
 
     try:
         position, R = pose
@@ -254,8 +252,6 @@ def forward_kinematics(hexapod: HexapodModel, lengths, initial: Pose | None = No
         ConvergenceError: no convergence in ``max_iterations`` (lengths not assemblable?).
         SingularPoseError: H is singular along the way.
     """
-    from ..validate import integer, number
-
     try:
         target = np.asarray(lengths, dtype=float)
     except (TypeError, ValueError):

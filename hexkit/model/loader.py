@@ -24,6 +24,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError
+from ..validate import limited, number
+from .urdf_check import check_urdf, parse_closures
 
 __all__ = ["HexapodGeometry", "HexapodModel", "default_urdf_path", "load"]
 
@@ -151,8 +153,6 @@ class HexapodModel:
     def with_platform_scale(self, scale: float) -> "HexapodModel":
         """A copy whose platform mass and inertia tensor are multiplied by ``scale`` (a uniform
         density change: the model a controller with a mass mismatch believes in)."""
-        from ..validate import limited
-
         scale = limited(scale, "mass_scale", "mass_scale")
         model = pin.Model(self.model)
         j = self.platform_joint_id
@@ -260,8 +260,6 @@ def load(path: str | Path | None = None, gravity: float = 9.81) -> HexapodModel:
             revolute-revolute-prismatic, or a number of actuated prismatic joints other than six.
         ParameterError: ``gravity`` not a finite number in [0, 1000] m/s^2.
     """
-    from ..validate import number
-
     gravity = number(gravity, "gravity", minimum=0.0, maximum=1e3, inclusive_min=True, unit="m/s^2")
     if isinstance(path, str) and not path.strip():
         raise ModelError("URDF path is empty")
@@ -276,7 +274,6 @@ def load(path: str | Path | None = None, gravity: float = 9.81) -> HexapodModel:
         raise ModelError(f"{path}: malformed XML: {exc}") from None
     if root.tag != "robot":
         raise ModelError(f"{path}: root element is <{root.tag}>, expected <robot>")
-    from .urdf_check import check_urdf, parse_closures
 
     check_urdf(root, path)  # inertias, origins, links, tree, mesh paths: errors that name the element
     closures = parse_closures(root, path)

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io import write_text
 from .params import SRSParams
 from .rotations import rotation_to_euler
 
@@ -144,6 +145,4 @@ def generate_urdf(params: SRSParams | None = None, name: str = "srs_hexapod") ->
 
 def write_urdf(path: str | Path, params: SRSParams | None = None) -> Path:
     """Write :func:`generate_urdf` output to ``path`` atomically; return the path."""
-    from ..io import write_text
-
     return write_text(path, generate_urdf(params))

@@ -42,9 +42,11 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import ParameterError, StrokeError
+from ..model.batch import batch_kinematics
 from ..model.rotations import euler_to_rotation
 from ..validate import finite_array, number
 from .aircraft import _FLIP, AircraftMotion
+from .trajectories import PoseSeries
 
 __all__ = [
     "CueResult",
@@ -173,8 +175,6 @@ class CueResult(NamedTuple):
 
     def pose_series(self):
         """The reference as a :class:`hexkit.motion.trajectories.PoseSeries`."""
-        from .trajectories import PoseSeries
-
         return PoseSeries(self.t, self.offsets)
 
     def write_csv(self, path: str | Path) -> Path:
@@ -225,8 +225,6 @@ def washout(motion: AircraftMotion, hexapod, params: WashoutParams = WashoutPara
         A :class:`CueResult`; it does not raise when the stroke is left (see
         :meth:`CueResult.check_stroke`).
     """
-    from ..model.batch import batch_kinematics
-
     t = motion.t
     f, w = motion.z_down()
     p = params

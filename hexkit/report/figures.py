@@ -16,6 +16,10 @@ import numpy as np
 
 from .._lazy import optional, pyplot
 from ..io import save_figure
+from ..sim.scenarios import SCENARIOS
+from ..studies.paper import pair_rows
+from ..studies.plan import AXES
+from ..studies.pose_sets import dof_display, dof_label
 
 __all__ = ["plot_budget", "plot_comparison", "plot_condition", "plot_leg_errors", "plot_leg_lengths",
            "plot_paper_summary", "plot_robot_condition", "plot_sweep", "plot_tracking"]
@@ -73,8 +77,6 @@ def plot_tracking(result, path: str | Path, title: str | None = None) -> Path:
 
 def _twin_key(name: str) -> str:
     """The ideal-loop scenario of a run (itself for an ideal-loop run), to pair the two loops."""
-    from ..sim.scenarios import SCENARIOS
-
     s = SCENARIOS.get(name)
     return s.ideal_twin if s is not None and s.ideal_twin else name
 
@@ -167,8 +169,6 @@ def plot_paper_summary(rows: Sequence[dict], path: str | Path, bound_mm: float =
             and ``diverged`` (what :meth:`hexkit.studies.paper.PaperReproduction.to_json` lists), paired
             in order: an "srs" row follows its ideal one.
     """
-    from ..studies.paper import pair_rows
-
     plt = _plt()
     groups = pair_rows(rows)
     fig, ax = plt.subplots(figsize=(10, 4.8), constrained_layout=True)
@@ -222,8 +222,6 @@ def plot_condition(report, path: str | Path) -> Path:
     curves) of cond(G) and of the INDI margin rho of the report's G_n and scheme (grey: outside
     the stroke; white contour: rho = 1); for a random set, histograms of cond(G), cond(G_s) and
     of rho in both schemes."""
-    from ..studies.pose_sets import dof_display, dof_label
-
     plt = _plt()
     grids = [s for s in report.sets if s.is_grid]
     rand = [s for s in report.sets if not s.is_grid]
@@ -330,8 +328,6 @@ def plot_sweep(result, path: str | Path) -> Path:
     """A sweep (:class:`hexkit.studies.sweeps.SweepResult`): max and rms leg error [mm, or um when
     all are small] against the axis value (log scales where the data allow); diverged cases
     marked with a red cross, their error up to the divergence."""
-    from ..studies.plan import AXES
-
     plt = _plt()
 
     rows = [r for r in result.rows() if r["status"] != "failed"]

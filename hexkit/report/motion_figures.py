@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from .._lazy import pyplot
+from ..io import save_figure
+from ..studies.motion_tests import DOFS
 
 __all__ = ["plot_certification", "plot_cues"]
 
@@ -53,7 +55,6 @@ def plot_certification(reports, path: str | Path) -> Path:
     bandwidth, phase at 1 Hz, acceleration noise, turn-around bump, dynamic threshold and
     excursion limits. ``path`` may end in .png or .pdf."""
     plt = _plt()
-    from ..studies.motion_tests import DOFS
 
     fig = plt.figure(figsize=(11.7, 16.5), constrained_layout=True)  # A3 portrait-ish page
     gs = fig.add_gridspec(5, 3, height_ratios=[1, 0.7, 1, 0.7, 1.25])
@@ -103,8 +104,6 @@ def plot_certification(reports, path: str | Path) -> Path:
 
 def _finish(fig, path: str | Path, title: str, fontsize: float, dpi: int) -> Path:
     """Title the figure, write it to ``path`` atomically (:func:`hexkit.io.save_figure`) and close it."""
-    from ..io import save_figure
-
     fig.suptitle(title, fontsize=fontsize)
     path = save_figure(fig, path, dpi=dpi)
     _plt().close(fig)

@@ -9,6 +9,8 @@ side, then one reading per run). The conditioning report's table lives with its 
 
 from __future__ import annotations
 
+from ..sim.results import saturation_notes
+from ..studies.motion_tests import DOFS
 from ..studies.paper import pair_rows
 
 __all__ = ["certify_table", "format_paper_table", "run_table", "stroke_table"]
@@ -20,8 +22,6 @@ def _rule(head: str) -> list[str]:
 
 def run_table(summaries: list[dict]) -> str:
     """Of :meth:`hexkit.sim.results.SimResult.summary` dicts, with any saturation notes."""
-    from ..sim.results import saturation_notes
-
     lines = _rule(f"{'scenario':<20} {'max err [mm]':>12} {'rms err [mm]':>12} {'max F [kN]':>10} {'closure [m]':>11} "
                   f"{'wall [s]':>8}  status")
     for s in summaries:
@@ -35,8 +35,6 @@ def run_table(summaries: list[dict]) -> str:
 def certify_table(reports) -> str:
     """Of :class:`hexkit.studies.motion_tests.MotionTestReport` objects ("-": not measured; failed
     cases listed after the table)."""
-    from ..studies.motion_tests import DOFS
-
     def f(v, spec):
         return "-" if v is None else format(v, spec)
 

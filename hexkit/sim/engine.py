@@ -48,8 +48,11 @@ from .._kernel.layout import (
     Status,
     configure,
 )
+from .._kernel.loop import run_loop
+from .._kernel.packed import same_geometry
 from ..devices.actuators import GL_NODES, GL_WEIGHTS
 from ..errors import ConvergenceError, DivergenceError, StrokeError
+from ..model.dynamics import announce_compilation
 from ..model.state import OMEGA, POSITION, QUATERNION, SIZE, VELOCITY
 
 __all__ = ["ENGINES", "SEGMENT", "CompiledLoop", "unsupported"]
@@ -89,9 +92,6 @@ class CompiledLoop:
     """The arrays of one simulation for :func:`hexkit._kernel.loop.run_loop` (configuration and state)."""
 
     def __init__(self, sim):
-        from .._kernel.packed import same_geometry
-        from ..model.dynamics import announce_compilation
-
         announce_compilation("loop")
 
         self.sim = sim
@@ -142,8 +142,6 @@ class CompiledLoop:
     def run(self, ref, log: dict, n: int, bar=None) -> tuple[int, str]:
         """Run ``n`` samples of reference ``ref`` (rows from the current sample), logging into
         ``log``; returns (samples done, divergence message or "")."""
-        from .._kernel.loop import run_loop
-
         sim = self.sim
         noise = sim.sensor.kernel_noise(n)
         self.load(noise)

@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import dataclasses
 
+from ..errors import ParameterError
+from ..motion.trajectories import PoseSeries
+from ..validate import check_steps, limited, name
+
 __all__ = ["apply_overrides"]
 
 
@@ -31,10 +35,6 @@ def apply_overrides(scenario, *, duration: float | None = None, rate_hz: float |
         ParameterError: a value out of range, an option that does not apply, a run shorter
             than one control period or longer than the reference. ReferenceFileError: a bad file.
     """
-    from ..errors import ParameterError
-    from ..motion.trajectories import PoseSeries
-    from ..validate import check_steps, limited, name
-
     changes = {}
     for value, key, option in ((duration, "duration", "--duration"), (rate_hz, "rate_hz", "--rate"),
                                (mass_scale, "mass_scale", "--mass-scale")):

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import HexkitError
+from ..io import save_npz
 from ..model.state import parts
 
 __all__ = ["LOG_SHAPES", "SimResult", "log_state", "new_log", "saturation_notes"]
@@ -100,8 +101,6 @@ class SimResult:
 
     def save(self, path: str | Path) -> Path:
         """Write an ``.npz`` atomically (:func:`hexkit.io.save_npz`: unique temporary file, then rename)."""
-        from ..io import save_npz
-
         meta = dict(self.meta, scenario=self.scenario, dt_s=self.dt, diverged=self.diverged, message=self.message,
                     wall_time_s=self.wall_time, saturation=self.saturation)
         extra = {} if self.F_cmd is None else {"F_cmd": self.F_cmd}

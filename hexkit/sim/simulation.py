@@ -40,6 +40,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .._version import __version__
+from ..choices import STARTS
 from ..control.protocol import Controller, ReferenceSample
 from ..devices.actuators import ActuatorParams, make_actuator
 from ..devices.sensors import LegSensor, SensorParams
@@ -49,18 +51,18 @@ from ..model.kinematics import Pose, Twist, configuration, inverse_kinematics, l
 from ..model.loader import HexapodModel
 from ..model.params import FrictionParams
 from ..motion.trajectories import Trajectory, leg_reference, platform_reference, sample_leg_reference
-from .results import _ARRAYS, SimResult, log_state, new_log, saturation_notes  # noqa: F401  (re-exported)
+from ..validate import check_steps, finite_array, limited, number
+from .engine import ENGINES, CompiledLoop, unsupported
+from .results import _ARRAYS, SimResult, log_state, new_log
 
 __all__ = ["Sample", "Simulation"]
 
-from ..choices import STARTS  # noqa: E402 (the names live where scenarios import them light)
 
 
 def _limit(value, name: str) -> np.ndarray | None:
     """An actuator limit as a (6,) array of finite positive numbers, or None."""
     if value is None:
         return None
-    from ..validate import finite_array
 
     return finite_array(value, name, 6, minimum=0.0, inclusive_min=False, broadcast=True)
 
@@ -124,8 +126,6 @@ class Simulation:
                  substeps: int = 1, start: str = "reference", trim_hexapod: HexapodModel | None = None,
                  force_limit=None, velocity_limit=None, plant: str = "kernel", verify_every: int = 1000,
                  verify_tol: float = 1e-9, engine: str = "auto"):
-        from ..validate import limited, number
-
         rate_hz = limited(rate_hz, "rate_hz", "rate_hz")
         if isinstance(substeps, bool) or not (isinstance(substeps, int) and substeps >= 1):
             raise ParameterError("substeps", f"must be an int >= 1, got {substeps!r}")
@@ -150,7 +150,6 @@ class Simulation:
         self.start, self.trim_hexapod = start, trim_hexapod or hexapod
         self.force_limit = _limit(force_limit, "force_limit")
         self.velocity_limit = _limit(velocity_limit, "velocity_limit")
-        from .engine import ENGINES
 
         if engine not in ENGINES:
             raise UnknownOptionError("engine", engine, ENGINES)
@@ -313,8 +312,6 @@ class Simulation:
     def run_meta(self, **extra) -> dict:
         """The ``meta`` of a run of this simulation (:attr:`SimResult.meta`): the simulation's
         own plus controller, rate, hexkit version, URDF (and plant sub-steps), then ``extra``."""
-        from .._version import __version__
-
         meta = dict(self.meta, controller=self.controller.name, rate_hz=1.0 / self.dt, hexkit_version=__version__,
                     urdf=str(self.hexapod.urdf_path))
         if self.substeps != 1:
@@ -342,7 +339,6 @@ class Simulation:
         """The compiled loop for :meth:`run` (None: the Python loop), per ``engine``."""
         if self.engine == "python":
             return None
-        from .engine import CompiledLoop, unsupported
 
         why = unsupported(self)
         if why is None:
@@ -359,8 +355,6 @@ class Simulation:
             StrokeError: the reference leaves the stroke (before anything runs).
             DivergenceError: only with ``raise_on_divergence``; its ``result`` holds the log.
         """
-        from ..validate import check_steps, limited
-
         duration = limited(duration, "duration", "duration")
         check_steps(duration, 1.0 / self.dt)  # before allocating the log
         n = int(round(duration / self.dt))

@@ -22,6 +22,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ..errors import HexkitError, UnknownOptionError
+from ..sim.loops import FACTORS
+from ..sim.scenarios import SCENARIOS, SRS_TWIN, get_scenario
+from .sweeps import map_scenarios
 
 __all__ = ["BudgetRow", "ErrorBudget", "budget_scenarios", "error_budget"]
 
@@ -114,8 +117,6 @@ class ErrorBudget:
 
 
 def _pair(name: str):
-    from ..sim.scenarios import SCENARIOS, SRS_TWIN, get_scenario
-
     s = get_scenario(name)
     if s.loop == "srs":
         return s, SCENARIOS[s.ideal_twin]
@@ -127,8 +128,6 @@ def _pair(name: str):
 def budget_scenarios(name: str):
     """The scenarios of a budget, before anything runs: (srs, ideal twin, baseline,
     [(factor, removed, alone)], skipped)."""
-    from ..sim.loops import FACTORS
-
     srs, ideal = _pair(name)
     # Every factor ideal: of the budget's factors only the mass can differ in the ideal twin.
     baseline = ideal.replace(name=f"{ideal.name}:baseline", mass_scale=1.0)
@@ -159,8 +158,6 @@ def error_budget(name: str, duration: float | None = None, executor=None, worker
     Raises:
         UnknownOptionError: not a scenario with an SRS-like twin. HexkitError: a case failed.
     """
-    from .sweeps import map_scenarios
-
     srs, ideal, baseline, cases, skipped = budget_scenarios(name)
     duration = duration or srs.duration
     runs = [srs, ideal] + ([baseline] if baseline.mass_scale != ideal.mass_scale else [])

@@ -28,6 +28,18 @@ from typing import Callable
 
 import numpy as np
 
+from .._version import __version__
+from ..choices import DOFS
+from ..control.nominal import NominalG
+from ..control.protocol import LoopGains
+from ..errors import UnknownOptionError
+from ..io import atomic_write
+from ..model.loader import load
+from ..validate import limited
+from .margins import NOMINALS, SCHEMES, margin_map, stable_lambda_interval
+from .pose_sets import pose_sets
+from .workspace import UNITS, Workspace, WorkspaceError, conditioning_map, reach_limits, sample_workspace
+
 __all__ = ["ConditionReport", "K_KEYS", "Margins", "PoseSetResult", "condition_report"]
 
 K_KEYS = ("true", "loop_true", "sync", "loop_sync")
@@ -125,8 +137,6 @@ class PoseSetResult:
 
     @classmethod
     def union(cls, name: str, parts: list["PoseSetResult"]) -> "PoseSetResult":
-        from .workspace import Workspace
-
         ws = Workspace(*(np.concatenate([getattr(p.workspace, f) for p in parts]) for f in ("offsets", "reachable", "lengths")))
         arrays = (np.concatenate([getattr(p, f) for p in parts])
                   for f in ("cond", "cond_platform", "singular_values", "singular_values_platform"))
@@ -160,10 +170,6 @@ def evaluate_set(hexapod, name: str, workspace, source, nominals, mass_scale: fl
     Raises:
         WorkspaceError: no pose of the set is reachable.
     """
-    from ..control.nominal import NominalG
-    from .margins import margin_map
-    from .workspace import Workspace, WorkspaceError, conditioning_map
-
     ok = np.flatnonzero(workspace.reachable)
     n = len(workspace.offsets)
     if ok.size == 0:
@@ -185,8 +191,6 @@ def evaluate_set(hexapod, name: str, workspace, source, nominals, mass_scale: fl
 
 
 def _fmt_offset(off) -> str:
-    from ..choices import DOFS
-
     parts = [f"{d}={x:+.3f} m" if i < 3 else f"{d}={math.degrees(x):+.1f} deg"
              for i, (d, x) in enumerate(zip(DOFS, off)) if x != 0]
     return ", ".join(parts) or "neutral"
@@ -232,9 +236,6 @@ class ConditionReport:
     def to_json(self) -> dict:
         """The report as JSON (DESIGN.md section 5 keys first; non-finite numbers become null
         when written by :func:`hexkit.io.write_json`)."""
-        from .._version import __version__
-        from .margins import NOMINALS, stable_lambda_interval
-
         nv, m0 = self.neutral, self.neutral.margins[self.nominal]
         union = self.union
         workspace = union.summary(self.nominal)
@@ -304,10 +305,6 @@ class ConditionReport:
 
     def write_csv(self, path) -> None:
         """One row per pose, the neutral pose first (columns in the module docstring), atomically."""
-        from ..choices import DOFS
-        from ..io import atomic_write
-        from .workspace import UNITS
-
         keys = ("rho_true", "rho_sync", "rho_loop_true", "rho_loop_sync")
         bounds = ("k_lower_loop_true", "k_upper_loop_true", "k_lower_loop_sync", "k_upper_loop_sync")
         with atomic_write(path, "w", newline="") as fh:
@@ -341,13 +338,6 @@ def condition_report(hexapod=None, sets=None, nominal: str = "setpoint-platform"
     """
     import time
 
-    from ..control.protocol import LoopGains
-    from ..errors import UnknownOptionError
-    from ..model.loader import load
-    from ..validate import limited
-    from .margins import NOMINALS, SCHEMES
-    from .pose_sets import pose_sets
-    from .workspace import reach_limits, sample_workspace
 
     if nominal not in NOMINALS:
         raise UnknownOptionError("nominal G_n", nominal, NOMINALS)

@@ -23,8 +23,11 @@ import time
 from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, wait
 from typing import Iterator, NamedTuple
 
+from .. import _version
 from .._lazy import optional
 from ..errors import HexkitError
+from ..model.loader import default_urdf_path
+from ..validate import name, number
 from .store import die_with_parent
 
 __all__ = ["Job", "SchedulerError", "SchedulerLostError", "dask_executor", "local_executor", "model_spec",
@@ -65,7 +68,6 @@ def model_spec(hexapod):
         return None
     import numpy as np
 
-    from ..model.loader import default_urdf_path
 
     gravity = float(-hexapod.model.gravity.linear[2])
     spec = (str(hexapod.urdf_path), gravity)
@@ -93,10 +95,9 @@ class Job(NamedTuple):
 
 
 def _check_version(version: str | None) -> None:
-    from .._version import __version__
-
-    if version is not None and version != __version__:
-        raise HexkitError(f"worker runs hexkit {__version__}, the case was planned with hexkit {version}")
+    # The version read at call time: the running process's, whatever it was when this module loaded.
+    if version is not None and version != _version.__version__:
+        raise HexkitError(f"worker runs hexkit {_version.__version__}, the case was planned with hexkit {version}")
 
 
 def run_case(scenario, duration: float, version: str | None = None, model=None) -> dict:
@@ -209,7 +210,6 @@ def dask_executor(address: str, timeout: float = 10.0, worker_timeout: float = 6
             no workers for ``worker_timeout`` [s]. HexkitError: dask distributed not installed.
     """
     Client = optional("distributed", "--scheduler").Client
-    from ..validate import name, number
 
     name(address, "scheduler address")
     timeout = number(timeout, "timeout", minimum=0.0, maximum=3600.0, unit="s")

@@ -66,14 +66,21 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from ..control import IndiController
+from ..control.indi import resolve_f0
 from ..control.nominal import STATIC_NOMINALS, NominalG
 from ..control.protocol import LoopGains
 from ..devices.sensors import SensorParams
-from ..errors import ParameterError, SingularPoseError, UnknownOptionError
+from ..errors import HexkitError, ParameterError, SingularPoseError, UnknownOptionError
 from ..model.batch import BatchKinematics, batch_kinematics, cartesian_mass_batch, effectiveness_batch
+from ..model.dynamics import ConstrainedDynamics
+from ..model.effectiveness import effectiveness_pinocchio
+from ..model.kinematics import Pose
 from ..model.loader import HexapodModel
 from ..model.newton_euler import MassProperties
 from ..sim.scenarios import Scenario, get_scenario
+from ..validate import number
+from .sweeps import map_scenarios
 from .workspace import Workspace, reachable_mass_batch, sample_workspace
 
 __all__ = [
@@ -195,7 +202,6 @@ class SampledLoop:
         act = scenario.actuator
         plant_hz = None if act is None else act.nominal_lag().bandwidth_hz
         model = (scenario.indi_actuator or act) if scenario.indi_actuator_model else None
-        from ..control.indi import resolve_f0
 
         timing, f0_filter, use_model = resolve_f0(scenario.synchronised, scenario.f0_timing, scenario.f0_filter)
         model_hz = model.nominal_lag().bandwidth_hz if (model is not None and use_model) else None
@@ -463,11 +469,6 @@ def plant_bandwidth_limit(loop: SampledLoop, lo: float = 1.0, hi: float | None =
 def scenario_lambdas(scenario, hexapod) -> np.ndarray:
     """Eigenvalues of G G_n^-1 at the neutral pose for an INDI scenario's G_n (its g_model and
     mass_scale; G from the true model), sorted, shape (6,)."""
-    from ..control import IndiController
-    from ..model.dynamics import ConstrainedDynamics
-    from ..model.effectiveness import effectiveness_pinocchio
-    from ..model.kinematics import Pose
-
     g = hexapod.geometry
     neutral = Pose(g.neutral_position, g.neutral_rotation)
     G = effectiveness_pinocchio(ConstrainedDynamics(hexapod), neutral)
@@ -717,9 +718,6 @@ def simulate_margins(hexapod: HexapodModel, ks, scheme: str, scenario: str | Sce
     Raises:
         ParameterError: a mass scale not finite and > 0. HexkitError: a run failed.
     """
-    from ..errors import HexkitError
-    from .sweeps import map_scenarios  # the engine runs studies; it needs nothing from here
-
     _check_scheme(scheme)
     scenarios = []
     for k in ks:
@@ -940,8 +938,6 @@ def verify_options(scheme: str = "both", side: str = "both", bisect_tol: float |
     Raises:
         UnknownOptionError: an unknown scheme or side. ParameterError: a bad tolerance or duration.
     """
-    from ..validate import number
-
     chosen = []
     for given, valid, what in ((scheme, SCHEMES, "--verify-scheme"), (side, SIDES, "--verify-side")):
         if given != "both" and given not in valid:

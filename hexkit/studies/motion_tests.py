@@ -53,7 +53,12 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import ParameterError
+from ..model.loader import load
+from ..motion.trajectories import FadeIn, Sine
+from ..sim.scenarios import get_scenario
 from ..validate import number
+from .sweeps import map_scenarios
+from .workspace import reach_limits
 
 __all__ = ["AccelerationStep", "DOFS", "DescribingFunction", "FREQUENCIES_HZ", "MotionTestReport",
            "QUICK_FREQUENCIES_HZ", "SinePoint", "certify", "dynamic_threshold", "measure_sine", "plan_cases"]
@@ -275,9 +280,6 @@ def _amplitude(dof_index: int, frequency: float, limits: dict) -> float:
 
 def plan_cases(scenario, hexapod, frequencies=FREQUENCIES_HZ, quick: bool = False, dofs=DOFS):
     """The scenarios (one per DOF and frequency, one acceleration step per DOF) and their cases."""
-    from ..motion.trajectories import FadeIn, Sine
-    from .workspace import reach_limits
-
     limits = reach_limits(hexapod, tol=1e-6)
     cases, scenarios = [], []
     for i, dof in enumerate(DOFS):
@@ -314,10 +316,6 @@ def certify(scenario, hexapod=None, quick: bool = False, frequencies=None, execu
         frequencies: Override the frequency set [Hz] (the bump is read at the one nearest 0.5 Hz).
         dofs: The DOFs to test (default all six; a report of fewer is partial).
     """
-    from ..model.loader import load
-    from ..sim.scenarios import get_scenario
-    from .sweeps import map_scenarios
-
     s = get_scenario(scenario) if isinstance(scenario, str) else scenario
     hexapod = hexapod or load()
     freqs = tuple(frequencies) if frequencies is not None else (QUICK_FREQUENCIES_HZ if quick else FREQUENCIES_HZ)

@@ -20,6 +20,12 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 from ..errors import HexkitError, UnknownOptionError
+from ..io import provenance
+from ..progress import InlineExecutor, ReportingExecutor, progress_bar
+from ..sim.results import saturation_notes
+from ..sim.scenarios import PAPER_SCENARIOS, SCENARIOS, SRS_TWIN, get_scenario
+from .executors import local_executor
+from .sweeps import map_scenarios
 
 __all__ = ["PAPER_BOUND_M", "PaperPair", "PaperReproduction", "pair_rows", "paper_plan",
            "reading", "reproduce_paper"]
@@ -99,8 +105,6 @@ class PaperReproduction:
     def to_json(self) -> dict:
         """``{"scenarios": [...]}``: every run's summary with ``"loop"`` ("ideal" or "srs"), and
         the hexkit version and parameters."""
-        from ..io import provenance
-
         rows = [s for p in self.pairs for s in p.summaries()]
         for r in self.extra:
             rows.append({**r.summary(), "loop": r.meta.get("loop", "ideal"), "paper_figure": "",
@@ -130,7 +134,6 @@ def reading(result, loop: str) -> str:
     first 5 s (past start transients and the SRS-like fade-in), and what it is made of."""
     import numpy as np
 
-    from ..sim.scenarios import SCENARIOS
 
     s = result.summary()
     e = 1e3 * s["max_abs_leg_error_m"]
@@ -156,7 +159,6 @@ def reading(result, loop: str) -> str:
             why = {"indi": f"{why}; the mass mismatch adds {_SRS_MASS_INDI}", "ndi": _SRS_MASS_NDI}.get(kind, why)
     else:
         why = _IDEAL_MASS if (kind == "ndi" and sc.mass_scale != 1.0) else _IDEAL[kind]
-    from ..sim.results import saturation_notes
 
     notes = saturation_notes(s)
     return f"{head}: {why}" + ("".join(f"; {n}" for n in notes))
@@ -169,8 +171,6 @@ def paper_plan(scenarios: Sequence[str] | None = None, extra: Sequence[str] = ()
     Raises:
         UnknownOptionError: an unknown scenario name, or one that is not a paper scenario.
     """
-    from ..sim.scenarios import PAPER_SCENARIOS, SRS_TWIN, get_scenario
-
     inverse = {v: k for k, v in SRS_TWIN.items()}
     ideal_names: list[str] = []
     for n in list(scenarios) if scenarios else list(PAPER_SCENARIOS):
@@ -205,10 +205,6 @@ def reproduce_paper(duration: float = 10.0, scenarios: Sequence[str] | None = No
     """
     import contextlib
 
-    from ..progress import InlineExecutor, ReportingExecutor, progress_bar
-    from ..sim.scenarios import SCENARIOS, SRS_TWIN
-    from .executors import local_executor
-    from .sweeps import map_scenarios
 
     plan = paper_plan(scenarios, extra)
     with contextlib.ExitStack() as stack:

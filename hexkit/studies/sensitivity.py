@@ -17,10 +17,13 @@ from __future__ import annotations
 
 import math
 
+from ..devices.actuators import ActuatorParams
 from ..errors import HexkitError, ParameterError
-from ..model.loader import HexapodModel
-from ..sim.scenarios import Scenario
+from ..model.loader import HexapodModel, load
+from ..sim.scenarios import Scenario, get_scenario
+from .margins import scenario_radius
 from .paper import PAPER_BOUND_M
+from .sweeps import map_scenarios
 
 __all__ = [
     "SYNC_VARIANTS",
@@ -62,8 +65,6 @@ def scenario_study(scenario: Scenario, field: str, values, duration: float | Non
 
 def _study(field: str, keys: list, cases: list, duration, hexapod, workers, executor) -> list[dict]:
     """Rows of a study: each case a scenario (run) or the error that stopped building it."""
-    from .sweeps import map_scenarios
-
     runnable = [c for c in cases if not isinstance(c, Exception)]
     outs = iter(map_scenarios(runnable, duration, executor=executor, workers=workers, hexapod=hexapod)
                 if runnable else [])
@@ -138,8 +139,6 @@ def synchronisation_study(duration: float = 10.0, hexapod: HexapodModel | None =
         One dict per :data:`SYNC_VARIANTS` entry: ``variant``, ``predicted_radius``,
         ``predicted_stable`` and the run's summary.
     """
-    from ..sim.scenarios import get_scenario
-
     hexapod = hexapod or _load()
     base = get_scenario("realistic-sync")
     scenarios = [base.replace(name=f"realistic-sync:{label}", **changes) for label, changes in SYNC_VARIANTS]
@@ -151,9 +150,6 @@ def actuator_mismatch_study(plant_hz, model_hz: float = 30.0, duration: float = 
                             hexapod: HexapodModel | None = None, workers: int | None = None, executor=None) -> list[dict]:
     """realistic-sync with the plant's first-order actuator at each of ``plant_hz`` [Hz] while
     INDI keeps its ``model_hz`` model: simulated outcome next to the linear prediction."""
-    from ..devices.actuators import ActuatorParams
-    from ..sim.scenarios import get_scenario
-
     hexapod = hexapod or _load()
     base = get_scenario("realistic-sync").replace(indi_actuator=ActuatorParams(bandwidth_hz=model_hz))
     scenarios = [base.replace(name=f"realistic-sync:plant {f:g} Hz", actuator=ActuatorParams(bandwidth_hz=float(f)))
@@ -163,15 +159,10 @@ def actuator_mismatch_study(plant_hz, model_hz: float = 30.0, duration: float = 
 
 
 def _load():
-    from ..model.loader import load
-
     return load()
 
 
 def _predicted_vs_simulated(scenarios, keys, key_name, duration, hexapod, workers, executor) -> list[dict]:
-    from .margins import scenario_radius
-    from .sweeps import map_scenarios
-
     outs = map_scenarios(scenarios, duration, executor=executor, workers=workers, hexapod=hexapod)
     rows = []
     for key, s, out in zip(keys, scenarios, outs):

@@ -22,6 +22,8 @@ import time
 import uuid
 from pathlib import Path
 
+from ..io import write_text
+
 __all__ = ["STALE_CLAIM_S", "ResultStore", "die_with_parent"]
 
 STALE_CLAIM_S = 3600.0  # a claim from another host older than this is abandoned [s]
@@ -110,8 +112,6 @@ class ResultStore:
         return ""
 
     def save(self, case, summary: dict) -> dict:
-        from ..io import write_text
-
         record = {"key": case.key, **case.identity(), "summary": summary}
         self.directory.mkdir(parents=True, exist_ok=True)
         write_text(self.path(case), json.dumps(record, indent=1) + "\n")

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
+from .._version import __version__
 from ..errors import HexkitError, ParameterError
 from .executors import Job, model_spec, outcomes
 from .plan import SweepPlan, plan_sweep
@@ -256,8 +257,6 @@ def map_scenarios(scenarios: Sequence, duration: float | None = None, executor: 
         One entry per scenario: its summary (or result), or a ``HexkitError`` for a case that
         failed (the others still run).
     """
-    from .._version import __version__
-
     _check_workers(workers)
     spec = model_spec(hexapod)
     jobs = {i: Job(s, duration or s.duration, __version__, spec) for i, s in enumerate(scenarios)}

@@ -30,6 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..choices import DOFS
 from ..errors import HexkitError, ParameterError, UnknownOptionError
 from ..model.batch import batch_kinematics, cartesian_mass_batch, effectiveness_batch
 from ..model.loader import HexapodModel
@@ -50,7 +51,6 @@ __all__ = [
     "sample_workspace",
 ]
 
-from ..choices import DOFS  # noqa: E402 (light, for the trajectories and scenarios)
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..model.dynamics import state_to_pose_twist
+from ..motion.trajectories import platform_reference
 from ..sim.results import LOG_SHAPES, SimResult
 from ..sim.simulation import Sample
 
@@ -70,9 +72,6 @@ class RunRecorder:
 def sample_of(run: SimResult, j: int, hexapod, trajectory) -> Sample:
     """Row ``j`` of a run as the :class:`hexkit.sim.simulation.Sample` a step returns (pose and
     twist from the logged state, the reference pose from ``trajectory``)."""
-    from ..model.dynamics import state_to_pose_twist
-    from ..motion.trajectories import platform_reference
-
     x = np.concatenate([run.platform_position[j], run.platform_quat_xyzw[j], run.platform_velocity[j],
                         run.platform_omega[j]])
     pose, twist = state_to_pose_twist(x)

@@ -13,9 +13,21 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import ParameterError, UnknownOptionError
-from ..model.kinematics import Pose
+from ..model.dynamics import state_to_pose_twist
+from ..model.effectiveness import conditioning
+from ..model.kinematics import Pose, inverse_kinematics
+from ..motion.trajectories import leg_reference
 from ..sim.scenarios import SCENARIOS, Scenario, get_scenario
-from .presets import SCENARIO_TRAJECTORY, TRAJECTORIES, has_noise, mass_scale_range, noisy, quiet, speed_range
+from .presets import (
+    SCENARIO_TRAJECTORY,
+    TRAJECTORIES,
+    describe_sensor,
+    has_noise,
+    mass_scale_range,
+    noisy,
+    quiet,
+    speed_range,
+)
 
 __all__ = ["History", "RateWindow", "RunnerSettings", "Snapshot", "resolve_settings", "scenario_for",
            "validate_changes"]
@@ -137,12 +149,6 @@ def snapshot_of(sim, hexapod, sample, *, generation: int, running: bool, diverge
                 rtf: float, settings: RunnerSettings) -> Snapshot:
     """The :class:`Snapshot` of ``sim`` after ``sample`` (the last step's; None: nothing stepped
     since the last reset, the current state is shown)."""
-    from ..model.dynamics import state_to_pose_twist
-    from ..model.effectiveness import conditioning
-    from ..model.kinematics import inverse_kinematics
-    from ..motion.trajectories import leg_reference
-    from .presets import describe_sensor
-
     if sample is not None:
         pose, ref_pose, L, L_ref, F, residual, t = (sample.pose, sample.ref_pose, sample.L, sample.L_ref, sample.F,
                                                     sample.residual, sample.t)
