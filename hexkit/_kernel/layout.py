@@ -42,8 +42,8 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["CI", "CF", "CONFIG_FLOAT", "CONFIG_INT", "FILTER_BIQUAD", "ActuatorArrays", "ActuatorKind",
-           "ControllerArrays", "ControllerKind", "ControllerParams", "Layout", "SensorArrays", "Status",
-           "configure", "int_codes"]
+           "ControllerArrays", "ControllerKind", "ControllerParams", "Feedforward", "GModel", "GSource", "Layout",
+           "SensorArrays", "Status", "configure", "int_codes", "option_code"]
 
 
 class Layout:
@@ -200,6 +200,35 @@ class ActuatorKind(IntEnum):
     IDEAL = 0      # hexkit.devices.actuators.IdealActuator
     LAG = 1        # hexkit.devices.actuators.LagActuator (closed-form profile)
     HYDRAULIC = 2  # hexkit.devices.actuators.HydraulicActuator (coupled RK4)
+
+
+class GSource(IntEnum):
+    """Where INDI's G_n is evaluated (``ci[CI.g_source]``); the names are the options of
+    :data:`hexkit.control.nominal.G_SOURCES`, in its order (a test checks both)."""
+
+    STATE = 0     # the measured (true) platform pose
+    SETPOINT = 1  # the reference pose (Eq. 24)
+    NEUTRAL = 2   # the neutral pose, once
+
+
+class GModel(IntEnum):
+    """INDI's nominal mass model (``ci[CI.g_model]``): :data:`hexkit.control.nominal.G_MODELS`."""
+
+    FULL = 0      # platform and legs (the plant's model)
+    PLATFORM = 1  # the platform alone (M_s of Eq. 24)
+
+
+class Feedforward(IntEnum):
+    """The first term of Eq. (17) (``ci[CI.feedforward]``): :data:`hexkit.control.protocol.FEEDFORWARDS`."""
+
+    ACCELERATION = 0  # the reference acceleration L_ddot_d (the consistent reading)
+    NONE = 1          # none: a PD loop
+    PRINTED = 2       # the reference velocity L_dot_d, as Eq. (17) is printed
+
+
+def option_code(kind: type[IntEnum], option: str) -> int:
+    """The code of ``option`` (an option name such as ``"setpoint"``) in ``kind``."""
+    return int(kind[option.upper()])
 
 
 FILTER_BIQUAD = "biquad"

@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from .layout import CF, CI, ActuatorKind, ControllerKind, Status, int_codes
+from .layout import CF, CI, ActuatorKind, ControllerKind, GModel, GSource, Status, int_codes
 from .loop_parts import (
     biquad,
     clip,
@@ -63,6 +63,7 @@ __all__ = ["run_loop"]
 
 # Plain ints for the compiled code (the kernel compares and returns ints).
 _S, _CTRL, _ACT = int_codes(Status), int_codes(ControllerKind), int_codes(ActuatorKind)
+_SRC, _GM = int_codes(GSource), int_codes(GModel)
 
 
 @njit(cache=True)
@@ -117,22 +118,22 @@ def _indi(ci, cf, N, Wn, W, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
     placements of the plant at x (``W``, the sample's true leg state) serve G_n as they are."""
     c_hist, c_iv, c_force, c_z, b, a = ctrl.history, ctrl.intervals, ctrl.model_force, ctrl.filter_z, ctrl.b, ctrl.a
     src = ci[CI.g_source]
-    if src == 2:  # "neutral" (the G_SOURCES index)
+    if src == _SRC.NEUTRAL:
         Gs[:, :] = ctrl.G_fixed
     else:
         xp = np.zeros(13)
-        if src == 0:  # "state"
+        if src == _SRC.STATE:
             xp[:7] = x[:7]
         else:
             _pose_state(ref[3][i], ref[4][i], xp)
-        reuse = src == 0 and ci[CI.same_geometry]
+        reuse = src == _SRC.STATE and ci[CI.same_geometry]
         if reuse:
             T, Rm, pm = W.T, W.Rm, W.pm
         else:
             tree(N, Wn, xp)
             T, Rm, pm = Wn.T, Wn.Rm, Wn.pm
         nM = Wn.Mred
-        if ci[CI.g_model] == 0:
+        if ci[CI.g_model] == _GM.FULL:
             if not reuse:
                 place(N, Wn)
             _reduced_mass(N.parent, N.jtype, N.axis, N.iv, N.mass, N.lever, N.inertia, Rm, pm, T, Wn.Jc, nM)

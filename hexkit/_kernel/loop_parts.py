@@ -15,9 +15,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .layout import CF
+from .layout import CF, Feedforward, int_codes
 from .reduced import _placements, closure_gap, reduced_derivative, reduced_rk4
 from .tree import njit, tree_map
+
+_FF = int_codes(Feedforward)
 
 
 class Work(NamedTuple):
@@ -264,12 +266,12 @@ def platform_mass(mp, R, M):
 
 @njit(cache=True)
 def virtual_control(ff, kp, kd, rL, rLd, rLdd, L, Ld, nu):
-    """:meth:`hexkit.control.LoopGains.virtual_control`: nu of Eq. (17) (ff 0:
-    acceleration, 1: none, 2: printed)."""
+    """:meth:`hexkit.control.LoopGains.virtual_control`: nu of Eq. (17), ``ff`` a
+    :class:`~hexkit._kernel.layout.Feedforward` code."""
     for a in range(6):
-        if ff == 0:
+        if ff == _FF.ACCELERATION:
             nu[a] = rLdd[a] + kp * (rL[a] - L[a]) + kd * (rLd[a] - Ld[a])
-        elif ff == 1:
+        elif ff == _FF.NONE:
             nu[a] = kp * (rL[a] - L[a]) + kd * (rLd[a] - Ld[a])
         else:
             nu[a] = rLd[a] + (kp * (rL[a] - L[a]) + kd * (rLd[a] - Ld[a]))

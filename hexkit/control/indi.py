@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._kernel.layout import ControllerKind, ControllerParams
+from .._kernel.layout import ControllerKind, ControllerParams, Feedforward, GModel, GSource, option_code
 from .._kernel.tree import spd_solve
 from ..devices.actuators import ActuatorParams, IntervalForces, LagActuator
 from ..devices.filters import ButterworthLowPass
@@ -54,8 +54,8 @@ from ..model.dynamics import ReducedDynamics
 from ..model.kinematics import Pose
 from ..model.loader import HexapodModel
 from ..validate import limited
-from .nominal import G_SOURCES, NominalG  # the G_n options live in hexkit.control.nominal
-from .protocol import FEEDFORWARDS, LoopGains
+from .nominal import NominalG  # the G_n options live in hexkit.control.nominal
+from .protocol import LoopGains
 
 __all__ = ["F0_TIMINGS", "IndiController", "resolve_f0"]
 
@@ -235,8 +235,9 @@ class IndiController:
         G_n only the geometry of the nominal model counts, and ``plant`` serves when it is of
         this controller's hexapod."""
         window = sorted(self._weights)
-        config = {"feedforward": FEEDFORWARDS.index(self.gains.feedforward), "g_source": G_SOURCES.index(self.g_source),
-                  "g_model": 0 if self.g_model == "full" else 1, "kp": self.gains.kp, "kd": self.gains.kd,
+        config = {"feedforward": option_code(Feedforward, self.gains.feedforward),
+                  "g_source": option_code(GSource, self.g_source), "g_model": option_code(GModel, self.g_model),
+                  "kp": self.gains.kp, "kd": self.gains.kd,
                   "f0_window": window != [1], "f0_delay": window[0] - 1, "f0_model": self._actuator is not None,
                   "f0_filter": self._filter is not None, "f0_end": self._true_acc or self.f0_timing == "last"}
         if self._actuator is not None:

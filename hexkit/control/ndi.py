@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._kernel.layout import ControllerKind, ControllerParams
+from .._kernel.layout import ControllerKind, ControllerParams, Feedforward, option_code
 from ..errors import SingularPoseError
 from ..model.dynamics import ReducedDynamics
 from ..model.kinematics import Pose, Twist, forward_kinematics, inverse_kinematics, leg_jacobian
 from ..model.loader import HexapodModel
-from .protocol import FEEDFORWARDS, LoopGains
+from .protocol import LoopGains
 
 __all__ = ["NdiController"]
 
@@ -72,7 +72,7 @@ class NdiController:
     def kernel_params(self, plant) -> ControllerParams:
         """Configuration and nominal model for the compiled loop (``plant``, the simulation's, is
         not used)."""
-        config = {"feedforward": FEEDFORWARDS.index(self.gains.feedforward), "kp": self.gains.kp, "kd": self.gains.kd}
+        config = {"feedforward": option_code(Feedforward, self.gains.feedforward), "kp": self.gains.kp, "kd": self.gains.kd}
         return ControllerParams(config, self._plant, np.zeros((6, 6)), np.zeros(13))
 
     def kernel_state(self) -> dict:

@@ -158,3 +158,15 @@ def test_compiled_cache_works_from_a_read_only_install(tmp_path):
     np.testing.assert_allclose(json.loads(run.stdout), [1 / 11, 7 / 11], rtol=1e-12)
     assert not list((site / "hexkit").rglob("*.nbi")), "numba wrote into the read-only package"
     assert list(home.rglob("*.nbi")), "no numba cache index under the user's cache directory"
+
+
+def test_kernel_option_codes_name_the_options():
+    """The compiled loop's option codes (hexkit._kernel.layout) carry the names of the options
+    they stand for, in the order of the option tuples the controllers validate against."""
+    from hexkit._kernel.layout import Feedforward, GModel, GSource
+    from hexkit.control.nominal import G_MODELS, G_SOURCES
+    from hexkit.control.protocol import FEEDFORWARDS
+
+    for kind, options in ((GSource, G_SOURCES), (GModel, G_MODELS), (Feedforward, FEEDFORWARDS)):
+        assert tuple(m.name.lower() for m in kind) == options
+        assert [int(m) for m in kind] == list(range(len(options)))
