@@ -23,11 +23,11 @@ def main(points: int = 9) -> list[tuple[float, float, float, float]]:
     print(f"cond(G) and the INDI margin at {points} heights from -0.6 m to +0.6 m about neutral")
     print("loading the SRS model ...", flush=True)
     hexapod = hk.load()
-    plant = hk.model.ConstrainedDynamics(hexapod)
+    plant = hk.ConstrainedDynamics(hexapod)
     rows = []
     print(f"{'heave [m]':>10} {'cond(G)':>9} {'cond(G_s)':>10} {'rho(I - G G_s^-1)':>18}", flush=True)
     for z in np.linspace(-0.6, 0.6, points):
-        pose = hk.model.pose_from_offset(hexapod, [0, 0, z, 0, 0, 0])
+        pose = hk.pose_from_offset(hexapod, [0, 0, z, 0, 0, 0])
         try:
             hk.inverse_kinematics(hexapod, pose)
         except hk.StrokeError as exc:

@@ -6,8 +6,8 @@ and hands it to :func:`attach`; nothing is imported until a name is used, so ``i
 ``hexkit --help`` and ``hexkit scenarios`` stay free of Pinocchio, numba, scipy and matplotlib.
 Submodules are reachable as attributes too (``hexkit.model.kinematics``).
 
-Optional dependencies (matplotlib, viser, dask, mujoco, jsbsim) come through :func:`optional`,
-which names the extra to install when one is missing.
+Optional and heavy dependencies (matplotlib, viser, dask; later ones the same way) come through
+:func:`optional`, which names the extra to install when one is missing.
 """
 
 from __future__ import annotations
@@ -21,9 +21,7 @@ __all__ = ["OPTIONAL", "attach", "optional", "pyplot"]
 OPTIONAL = {
     "dask": "dask",
     "distributed": "dask",
-    "jsbsim": "flight",
     "matplotlib": None,
-    "mujoco": "bench",
     "viser": None,
 }
 """Heavy or optional packages imported only inside the functions that use them, with the extra of

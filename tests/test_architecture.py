@@ -225,6 +225,7 @@ def test_optional_dependencies_come_through_the_lazy_module():
     and pyplot()), so that a missing one is one clear error naming the extra to install."""
     from hexkit._lazy import OPTIONAL
 
+    heavy = set(OPTIONAL) | {"mujoco", "jsbsim"}  # benchmark-only and future optional packages too
     found = []
     for m, f in MODULES.items():
         if m == "hexkit._lazy":
@@ -232,7 +233,7 @@ def test_optional_dependencies_come_through_the_lazy_module():
         for n in ast.walk(ast.parse(f.read_text())):
             names = [a.name for a in n.names] if isinstance(n, ast.Import) else (
                 [n.module] if isinstance(n, ast.ImportFrom) and not n.level and n.module else [])
-            found += [f"{m}: {x}" for x in names if x.split(".")[0] in OPTIONAL]
+            found += [f"{m}: {x}" for x in names if x.split(".")[0] in heavy]
     assert found == []
 
 
@@ -280,3 +281,44 @@ def test_light_path_modules_load_nothing_heavy():
                          env={"PYTHONPATH": str(PACKAGE.parent), "PATH": "/usr/bin:/bin"})
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == ""
+
+
+# Test files that test a whole subpackage or a property across modules rather than one module.
+ACROSS_MODULES = {
+    "tests/cli/test_startup.py": "what the light commands import (every cli module)",
+    "tests/viewer/test_viewer_browser.py": "the viewer in headless Chromium (app, live, replay, panels)",
+    "tests/viewer/test_viewer_cues.py": "cue runs in the viewer (replay, panels)",
+    "tests/viewer/test_viewer_memory.py": "the viewer's memory over a long run",
+}
+ROOT_TESTS = {"test_api", "test_architecture", "test_bench_mujoco", "test_docs", "test_examples", "test_hostile",
+              "test_readme"}
+
+
+def test_tests_mirror_the_modules():
+    """tests/<subpackage>/test_<module>.py tests hexkit/<subpackage>/<module>.py (test_<subpackage>.py
+    the subpackage as a whole); tests at the top test a top-level module or the repository
+    (ROOT_TESTS); the few files that test across modules say so in ACROSS_MODULES."""
+    tests = PACKAGE.parent / "tests"
+    if not tests.is_dir():
+        pytest.skip("no tests/ beside the package (an installed hexkit)")
+    stray = []
+    for f in sorted(tests.rglob("test_*.py")):
+        rel = f.relative_to(tests.parent).as_posix()
+        name = f.stem[len("test_"):]
+        if f.parent == tests:
+            ok = f.stem in ROOT_TESTS or (PACKAGE / f"{name}.py").is_file()
+        else:
+            pkg = f.parent.relative_to(tests)
+            ok = (PACKAGE / pkg / f"{name}.py").is_file() or name == pkg.name.lstrip("_") or rel in ACROSS_MODULES
+        if not ok:
+            stray.append(rel)
+    assert stray == []
+
+
+@pytest.mark.parametrize("package", ("",) + SUBPACKAGES)
+def test_namespace_declarations_are_sorted(package):
+    """The name -> module mapping each __init__ hands to attach is written in sorted order (the
+    __all__ it returns is sorted by construction, so this is what a reader sees)."""
+    mapping = _attach_mapping(PACKAGE / package / "__init__.py")
+    if mapping is not None:
+        assert list(mapping) == sorted(mapping)

@@ -11,7 +11,7 @@ loads) are checked on ``Host`` only.
 How: viser builds its server with ``websockets.asyncio.server.serve(..., process_request=...)``
 inside :class:`viser.ViserServer`'s constructor; :func:`guarded_server` wraps that call for the
 duration of the constructor so that our check runs before viser's own request handler. This
-relies on viser 1.1.1's internals; ``tests/viewer/test_viewer_guard.py`` fails if that changes.
+relies on viser 1.1.1's internals; ``tests/viewer/test_guard.py`` fails if that changes.
 """
 
 from __future__ import annotations
