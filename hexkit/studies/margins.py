@@ -210,14 +210,15 @@ class SampledLoop:
                    scenario.rate_hz, scenario.gains)
 
     def transition(self, lam=None) -> np.ndarray:
-        """The one-step map of the loop's state, per eigenvalue of ``lam`` (array-like, default
-        :attr:`lam`), shape (lam.size, n, n)."""
+        """The one-step map of the loop's state (:class:`_Layout`: only the states this
+        configuration uses), per eigenvalue of ``lam`` (array-like, default :attr:`lam`), shape
+        (lam.size, n, n)."""
         lam = np.asarray(self.lam if lam is None else lam, dtype=float).ravel()
         lay = _Layout(self)
         n = len(lay.names)
         fa = _butter(self.filter_hz, self.rate_hz)
         unit = np.broadcast_to(np.eye(n)[:, None, :], (n, lam.size, n))  # unit[:, j, i]: state e_i, mode j
-        out = _step(self, lay, unit, lam[:, None], _plant(self, lam), fa, fa if self.f0_filter else None)
+        out = _step(self, lay, unit, lam[:, None], _plant(self), fa, fa if self.f0_filter else None)
         return np.transpose(out, (1, 0, 2))
 
     def radius(self, lam=None):
@@ -234,13 +235,44 @@ class SampledLoop:
 
 
 class _Layout:
+    """The named state of a :class:`SampledLoop`, holding only what its configuration uses:
+
+    ``L``, ``Ld`` (length and rate); ``Fa`` (the actuator force) with a plant lag; ``Lh1`` ...
+    (past lengths, as deep as the second difference of a delayed sensor reaches) with a plant
+    lag and the "difference" sensor; ``u1`` ... (past commands) as deep as the sensor of an
+    ideal plant or the F_0 from the commands reaches; ``za*`` / ``zf*`` (filter states) with
+    the acceleration / F_0 filter; ``Fm``, ``ur*``, ``uf*`` (model force and its interval means)
+    with an actuator model. With ideal devices this is (L, Ld, u1) for the "true" scheme and
+    (L, Ld, u1, u2) for "sync", the error loops of docs/robustness.md.
+    """
+
     def __init__(self, loop: SampledLoop):
-        n = 2 + loop.delay
-        self.names = ["L", "Ld", "Fa"] + [f"Lh{j}" for j in range(1, n + 1)] + ["za0", "za1", "zf0", "zf1", "Fm"]
-        self.names += [f"ur{j}" for j in range(1, n + 1)] + [f"uf{j}" for j in range(1, n + 1)]
-        self.names += [f"u{j}" for j in range(1, n + 1)]
-        self.index = {k: i for i, k in enumerate(self.names)}
-        self.n = n
+        d = loop.delay
+        ideal = loop.plant_hz is None
+        model = loop.model_hz is not None
+        names = ["L", "Ld"]
+        if not ideal:
+            names.append("Fa")
+            if loop.acceleration == "difference":
+                names += [f"Lh{j}" for j in range(1, d + 3)]
+        depth = 0  # of the command history
+        if ideal:  # the sensor reads the commands: the force is the command held
+            depth = 1 if loop.acceleration == "true" else d + 2
+        if not model:
+            depth = max(depth, 1 if loop.f0_timing == "last" else d + 2)
+        names += [f"u{j}" for j in range(1, depth + 1)]
+        if loop.filter_hz is not None:
+            names += ["za0", "za1"] + (["zf0", "zf1"] if loop.f0_filter else [])
+        self.n_rising = self.n_falling = 0
+        if model:
+            names.append("Fm")
+            if loop.f0_timing == "aligned":
+                self.n_rising, self.n_falling = d + 2, d + 1
+                names += [f"ur{j}" for j in range(1, d + 3)] + [f"uf{j}" for j in range(1, d + 2)]
+        self.names = names
+        self.index = {k: i for i, k in enumerate(names)}
+        self.n_lengths = d + 2 if "Lh1" in self.index else 0
+        self.n_commands = depth
 
 
 def _lag_interval(F0: float, u: float, tau: float | None, dt: float):
@@ -274,26 +306,45 @@ def _filt(coef, z0, z1, x):
     return y, b[1] * x + z1 - a[1] * y, b[2] * x - a[2] * y
 
 
-def _step(loop: SampledLoop, lay: _Layout, s: np.ndarray, lam: np.ndarray, plant: tuple, fa_coef, ff_coef) -> np.ndarray:
-    """One sample of the loop from states ``s`` (state first, any trailing shape); ``lam`` and
-    ``plant`` broadcast over the first trailing axis (the mode)."""
+def _step(loop: SampledLoop, lay: _Layout, s: np.ndarray, lam: np.ndarray, plant: tuple | None, fa_coef,
+          ff_coef) -> np.ndarray:
+    """One sample of the loop from states ``s`` (state first, any trailing shape); ``lam``
+    broadcasts over the first trailing axis (the mode).
+
+    Forces are held in the plant's acceleration units (lam times the controller's, a change of
+    state basis that leaves the spectrum as it is), so the plant does not depend on lam; the
+    sums are ordered as in the error loops of docs/robustness.md, so the ideal loops' matrices
+    are those entries exactly.
+    """
     I = lay.index
     dt = 1.0 / loop.rate_hz
     d = loop.delay
-    hist = [s[I["L"]]] + [s[I[f"Lh{j}"]] for j in range(1, lay.n + 1)]  # L_k, L_{k-1}, ...
-    y0, y1, y2 = hist[d], hist[d + 1], hist[d + 2]
-    if loop.acceleration == "true":  # L'' under the force acting at t_k (the command itself if ideal)
-        acc = lam * (s[I["u1"]] if loop.plant_hz is None else s[I["Fa"]])
-        ld = s[I["Ld"]]
+    if loop.plant_hz is None:  # the force is the command held: lengths and rates follow from the commands
+        def cmd(j):
+            return s[I[f"u{j}"]]
+
+        y0, ld_at = s[I["L"]], s[I["Ld"]]
+        for j in range(1, d + 1):  # back to the sample the delayed sensor reads
+            ld_at = ld_at - dt * cmd(j)
+            y0 = y0 - dt * ld_at - 0.5 * dt * dt * cmd(j)
+        if loop.acceleration == "true":
+            acc, ld = cmd(1), s[I["Ld"]]
+        else:  # the second difference and rate estimate of a held-force double integrator, exactly
+            acc = 0.5 * (cmd(d + 1) + cmd(d + 2))
+            ld = ld_at - (cmd(d + 1) - cmd(d + 2)) * dt / 4
     else:
-        acc = (y0 - 2 * y1 + y2) / dt**2
-        ld = (y0 - y1) / dt + 0.5 * dt * acc
-    za0, za1, zf0, zf1 = s[I["za0"]], s[I["za1"]], s[I["zf0"]], s[I["zf1"]]
+        hist = [s[I["L"]]] + [s[I[f"Lh{j}"]] for j in range(1, lay.n_lengths + 1)]  # L_k, L_{k-1}, ...
+        if loop.acceleration == "true":
+            y0, acc, ld = hist[0], s[I["Fa"]], s[I["Ld"]]
+        else:
+            y0, y1, y2 = hist[d], hist[d + 1], hist[d + 2]
+            acc = (y0 - 2 * y1 + y2) / dt**2
+            ld = (y0 - y1) / dt + 0.5 * dt * acc
     af = acc
     if fa_coef is not None:
-        af, za0, za1 = _filt(fa_coef, za0, za1, acc)
+        af, za0, za1 = _filt(fa_coef, s[I["za0"]], s[I["za1"]], acc)
     g = loop.gains
-    nu = -g.kp * y0 - g.kd * ld
+    nu = -(lam * g.kp) * y0 - (lam * g.kd) * ld
     tau_m = None if loop.model_hz is None else 1.0 / (2 * math.pi * loop.model_hz)
     if loop.model_hz is not None:
         if loop.f0_timing == "last":
@@ -304,47 +355,46 @@ def _step(loop: SampledLoop, lay: _Layout, s: np.ndarray, lam: np.ndarray, plant
     else:
         F0 = s[I["u1"]] if loop.f0_timing == "last" else 0.5 * (s[I[f"u{1 + d}"]] + s[I[f"u{2 + d}"]])
     if ff_coef is not None:
-        F0, zf0, zf1 = _filt(ff_coef, zf0, zf1, F0)
-    u = F0 + nu - af
-    rising, falling, end = _lag_interval(s[I["Fm"]], u, tau_m, dt)
-    Ad, Bd = plant
-    x = np.einsum("jab,bj...->aj...", Ad, s[[I["L"], I["Ld"], I["Fa"]]]) + np.moveaxis(Bd, -1, 0)[..., None] * u
+        F0, zf0, zf1 = _filt(ff_coef, s[I["zf0"]], s[I["zf1"]], F0)
+    u = (F0 - lam * af) + nu
     out = np.zeros(s.shape)
-    out[I["L"]], out[I["Ld"]], out[I["Fa"]] = x
-    for j in range(1, lay.n + 1):
-        out[I[f"Lh{j}"]] = hist[j - 1]
-    # States a configuration does not use are zeroed, so they add eigenvalues 0, not 1.
+    if plant is None:
+        out[I["L"]] = s[I["L"]] + dt * s[I["Ld"]] + 0.5 * dt * dt * u
+        out[I["Ld"]] = s[I["Ld"]] + dt * u
+    else:
+        Ad, Bd = plant
+        x = np.einsum("ab,b...->a...", Ad, s[[I["L"], I["Ld"], I["Fa"]]]) + Bd[:, None, None] * u
+        out[I["L"]], out[I["Ld"]], out[I["Fa"]] = x
+        for j in range(1, lay.n_lengths + 1):
+            out[I[f"Lh{j}"]] = hist[j - 1]
     if fa_coef is not None:
         out[I["za0"]], out[I["za1"]] = za0, za1
     if ff_coef is not None:
         out[I["zf0"]], out[I["zf1"]] = zf0, zf1
     if loop.model_hz is not None:
-        out[I["Fm"]] = end
-    if loop.plant_hz is None:
-        out[I["Fa"]] = 0.0  # the force is the command itself
-    for key, new in (("ur", rising), ("uf", falling), ("u", u)):
-        for j in range(lay.n, 1, -1):
+        rising, falling, out[I["Fm"]] = _lag_interval(s[I["Fm"]], u, tau_m, dt)
+    for key, depth, new in (("u", lay.n_commands, u), ("ur", lay.n_rising, rising if lay.n_rising else None),
+                            ("uf", lay.n_falling, falling if lay.n_falling else None)):
+        for j in range(depth, 1, -1):
             out[I[f"{key}{j}"]] = s[I[f"{key}{j - 1}"]]
-        out[I[f"{key}1"]] = new
+        if depth:
+            out[I[f"{key}1"]] = new
     return out
 
 
-def _plant(loop: SampledLoop, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation of L'' = lam F_a, F_a' = (u - F_a) / tau_p per
-    eigenvalue of ``lam`` (N,): (Ad (N, 3, 3), Bd (N, 3))."""
-    dt = 1.0 / loop.rate_hz
-    if loop.plant_hz is None:  # F_a = u: a double integrator, F_a state unused (kept at u)
-        Ad = np.zeros((lam.size, 3, 3))
-        Ad[:, 0, 0], Ad[:, 0, 1], Ad[:, 1, 1] = 1.0, dt, 1.0
-        Bd = np.stack([0.5 * dt * dt * lam, dt * lam, np.ones_like(lam)], axis=-1)
-        return Ad, Bd
+def _plant(loop: SampledLoop) -> tuple[np.ndarray, np.ndarray] | None:
+    """Exact zero-order-hold discretisation of L'' = F_a, F_a' = (u - F_a) / tau_p (forces in
+    the plant's acceleration units): (Ad (3, 3), Bd (3,)) on the state (L, L_dot, F_a); None for
+    an ideal force generator (F_a = u: a double integrator, written out in :func:`_step`)."""
+    if loop.plant_hz is None:
+        return None
     from scipy.linalg import expm
 
     a = 2 * math.pi * loop.plant_hz
-    A = np.zeros((lam.size, 4, 4))
-    A[:, 0, 1], A[:, 1, 2], A[:, 2, 2], A[:, 2, 3] = 1.0, lam, -a, a
-    E = expm(A * dt)
-    return E[:, :3, :3], E[:, :3, 3]
+    A = np.zeros((4, 4))
+    A[0, 1], A[1, 2], A[2, 2], A[2, 3] = 1.0, 1.0, -a, a
+    E = expm(A * (1.0 / loop.rate_hz))
+    return E[:3, :3], E[:3, 3]
 
 
 def loop_radius(lam: np.ndarray, scheme: str, gains: LoopGains = LoopGains(), dt: float = 1e-3) -> np.ndarray:
