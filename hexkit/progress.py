@@ -1,9 +1,10 @@
-"""Progress of long runs: a bar on stderr, and executors that report as each case finishes.
+"""Progress of long runs: a bar on stderr.
 
 The protocol is a plain callback ``progress(done)`` called with the amount of work finished
 since its last call (poses for ``hexkit condition``, simulated seconds for ``hexkit paper``):
 increments add up whatever runs report them and in whatever order, so a runner may call it
-once per finished run (what :class:`ReportingExecutor` does) or once per chunk of a run. It
+once per finished run (what :class:`hexkit.studies.executors.ReportingExecutor` does) or once per
+chunk of a run. It
 may be called from another thread (an executor's callback thread); :func:`progress_bar`'s
 callback, tqdm's ``update``, is safe for that.
 """
@@ -12,10 +13,9 @@ from __future__ import annotations
 
 import contextlib
 import sys
-from concurrent.futures import Executor, Future
 from typing import Callable, Iterator
 
-__all__ = ["InlineExecutor", "ReportingExecutor", "progress_bar"]
+__all__ = ["progress_bar"]
 
 
 @contextlib.contextmanager
@@ -38,32 +38,3 @@ def _is_terminal(stream) -> bool:
         return stream.isatty()
     except (AttributeError, ValueError, OSError):
         return False
-
-
-class InlineExecutor(Executor):
-    """Runs each submitted call at once, in this process, and returns its finished future."""
-
-    def submit(self, fn, /, *args, **kwargs) -> Future:
-        future: Future = Future()
-        try:
-            future.set_result(fn(*args, **kwargs))
-        except Exception as exc:  # the caller reads it from the future, as from a worker's
-            future.set_exception(exc)
-        return future
-
-
-class ReportingExecutor:
-    """Forwards to ``inner`` (any concurrent.futures-style executor) and calls ``on_done()``
-    when each submitted call finishes, successfully or not. Other attributes (e.g. a Dask
-    executor's ``health``) are the inner executor's."""
-
-    def __init__(self, inner, on_done: Callable[[], None]):
-        self._inner, self._on_done = inner, on_done
-
-    def submit(self, fn, /, *args, **kwargs):
-        future = self._inner.submit(fn, *args, **kwargs)
-        future.add_done_callback(lambda _future: self._on_done())
-        return future
-
-    def __getattr__(self, name: str):
-        return getattr(self._inner, name)

@@ -11,6 +11,7 @@ default random poses, and returns one frozen :class:`RobotReport` with its table
 from __future__ import annotations
 
 import csv
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -102,9 +103,6 @@ def robot_report(name: str, n: int = 1000, seed: int = 0, hexapod=None) -> Robot
     Raises:
         UnknownOptionError: an unknown robot. ParameterError: a bad ``n`` or ``seed``.
     """
-    import time
-
-
     start = time.perf_counter()
     m = serial_conditioning(name, n, seed)
     hexapod = hexapod or load()

@@ -58,9 +58,7 @@ def run(args) -> int:
 
     integer(args.seed, "--seed", minimum=0, maximum=2**63 - 1)
     check_outputs(("--json", args.json, "file"), ("--csv", args.csv, "file"), ("--plot", args.plot, "figure"))
-    from ..studies.margins import check_requested
-
-    check_requested(args.verify_margin, **{"--verify-scheme": args.verify_scheme, "--verify-side": args.verify_side,
+    _check_requested(args.verify_margin, **{"--verify-scheme": args.verify_scheme, "--verify-side": args.verify_side,
                                            "--verify-tol": args.verify_tol, "--verify-duration": args.verify_duration})
     if args.robot is None:
         report, status = _hexapod(args)
@@ -75,7 +73,12 @@ def run(args) -> int:
     if args.json:
         write_json(args.json, {**report.to_json(), "parameters": cli_parameters(args, **report.parameters)})
     if args.csv:
-        report.write_csv(args.csv)
+        if args.robot:
+            report.write_csv(args.csv)
+        else:
+            from ..report.outputs import write_condition_csv
+
+            write_condition_csv(report, args.csv)
     if args.plot:
         from ..report import figures as plots
 
@@ -84,23 +87,47 @@ def run(args) -> int:
     return status
 
 
+def _check_requested(verify_margin: bool, **options) -> None:
+    """The ``--verify-*`` options (name -> value, None when not given) apply only with
+    ``--verify-margin``.
+
+    Raises:
+        ParameterError: one given without it.
+    """
+    from ..errors import ParameterError
+
+    given = [option for option, value in options.items() if value is not None]
+    if given and not verify_margin:
+        raise ParameterError(given[0], "only applies together with --verify-margin")
+
+
+def _verify_options(args) -> dict:
+    """The checked ``--verify-*`` options (:func:`hexkit.studies.margins.verification_plan`, its
+    errors naming the options), before any work."""
+    from ..studies.margins import verification_plan
+
+    return verification_plan(args.verify_scheme or "both", args.verify_side or "both", args.verify_tol,
+                             args.verify_duration, names=("--verify-scheme", "--verify-side", "--verify-tol",
+                                                          "--verify-duration"))
+
+
 def _hexapod(args):
+    from ..report import tables
     from ..studies import margins as mr
     from ..studies.conditioning import condition_report
     from ..studies.pose_sets import pose_sets
 
     start = time.perf_counter()
-    checked = mr.verify_options(args.verify_scheme or "both", args.verify_side or "both", args.verify_tol,
-                                args.verify_duration) if args.verify_margin else None
+    checked = _verify_options(args) if args.verify_margin else None
     sets = pose_sets(args.grid, args.random, args.range, args.seed)
     total = 1 + sum(s.n_poses for s in sets)
     with progress_bar(total, "condition", "pose", not args.no_progress and total > 8192) as progress:
         report = condition_report(None, sets, args.nominal, args.mass_scale, args.scheme, progress=progress)
-    print(report.format_text())
+    print(tables.condition_text(report))
     if checked is None:
         return report, 0
-    print("\n" + mr.describe(checked["duration"]))
+    print("\n" + tables.verification_intro(checked["duration"]))
     v = mr.verify_margins(None, args.verify_scheme or "both", args.verify_side or "both", checked["bisect_tol"],
-                          checked["duration"], progress=lambda r: print(mr.format_run(r), flush=True))
-    print("\n" + v.format_table())
+                          checked["duration"], progress=lambda r: print(tables.margin_run_line(r), flush=True))
+    print("\n" + tables.verification_table(v))
     return dataclasses.replace(report, verification=v, wall_time_s=time.perf_counter() - start), int(not v.confirmed)

@@ -44,9 +44,10 @@ def run(args) -> int:
     from ..errors import HexkitError
     from ..io import check_outputs, write_json
     from ..report.figures import plot_sweep
+    from ..report.tables import sweep_table
     from ..studies.executors import SchedulerLostError
     from ..studies.plan import plan_sweep
-    from ..studies.sweeps import format_table, run_plan
+    from ..studies.sweeps import run_plan
 
     check_executor_options(args)
     check_outputs(("--out", args.out, "dir"), ("--plot", args.plot, "figure"), ("--json", args.json, "file"))
@@ -71,6 +72,6 @@ def run(args) -> int:
         write_json(args.json, obj)
     if args.plot:
         plot_sweep(result, args.plot)
-    print(format_table(result))
+    print(sweep_table(result))
     print("\n".join(result.closing_lines(where(args))), file=sys.stderr)
     return 1 if result.failed else 0

@@ -8,7 +8,9 @@ from .._lazy import attach
 
 __getattr__, __dir__, __all__ = attach(__name__, {
     "certify_table": "tables",
+    "condition_text": "tables",
     "format_paper_table": "tables",
+    "margin_run_line": "tables",
     "plot_budget": "figures",
     "plot_certification": "motion_figures",
     "plot_comparison": "figures",
@@ -22,6 +24,10 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "plot_tracking": "figures",
     "run_table": "tables",
     "stroke_table": "tables",
+    "sweep_table": "tables",
+    "verification_intro": "tables",
+    "verification_table": "tables",
     "write_certification": "outputs",
+    "write_condition_csv": "outputs",
     "write_paper_outputs": "outputs",
 })

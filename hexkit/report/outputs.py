@@ -1,24 +1,27 @@
 """The files a study writes: the paper reproduction's directory (one ``.npz`` and tracking figure
 per run, Figs. 4-7 in the paper's form, the summary and comparison charts, the ``summary.json``
-manifest written last) and the motion-system certification report (JSON per scenario, a
-one-page PNG and PDF).
+manifest written last), the motion-system certification report (JSON per scenario, a
+one-page PNG and PDF) and the conditioning report's CSV.
 """
 
 from __future__ import annotations
 
+import csv
 import json
 import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from ..io import write_json
+from ..choices import DOFS
+from ..io import atomic_write, write_json
 from ..sim.scenarios import get_scenario
 from ..studies.paper import PaperReproduction
+from ..studies.workspace import UNITS
 from . import figures as plots
 from .motion_figures import plot_certification
 
-__all__ = ["write_certification", "write_paper_outputs"]
+__all__ = ["write_certification", "write_condition_csv", "write_paper_outputs"]
 
 
 # Paper figure -> the ideal scenario whose pair it shows.
@@ -121,3 +124,22 @@ def write_certification(reports: list, objs: list[dict], outdir):
     for ext in ("png", "pdf"):
         plot_certification(reports, outdir / f"{stem}.{ext}")
     return outdir / f"{stem}.png"
+
+
+def write_condition_csv(report, path) -> None:
+    """One row per pose of a :class:`hexkit.studies.conditioning.ConditionReport`, the neutral
+    pose first (columns in that module's docstring), written atomically."""
+    keys = ("rho_true", "rho_sync", "rho_loop_true", "rho_loop_sync")
+    bounds = ("k_lower_loop_true", "k_upper_loop_true", "k_lower_loop_sync", "k_upper_loop_sync")
+    with atomic_write(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["set", *(f"{d}_{u}" for d, u in zip(DOFS, UNITS)), "reachable", "cond", "sigma_min_per_kg",
+                    "sigma_max_per_kg", "cond_platform", *keys, *bounds])
+        for s in (report.neutral, *report.sets):
+            m = s.margins[report.nominal]
+            series = [s.cond, s.singular_values[:, -1], s.singular_values[:, 0], s.cond_platform,
+                      m.rho["true"], m.rho["sync"], m.rho_loop["true"], m.rho_loop["sync"],
+                      *m.k_bounds["loop_true"], *m.k_bounds["loop_sync"]]
+            for i, off in enumerate(s.workspace.offsets):
+                w.writerow([s.name, *(f"{x:.9g}" for x in off), int(s.workspace.reachable[i]),
+                            *(f"{float(x[i]):.9g}" for x in series)])

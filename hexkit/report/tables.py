@@ -3,17 +3,25 @@
 :func:`run_table` (``hexkit simulate``: one row per run summary), :func:`certify_table`
 (``hexkit certify``: one row per scenario and DOF) and :func:`stroke_table` (``hexkit cue``: leg
 lengths and stroke use of a cue), :func:`format_paper_table` (``hexkit paper``: both loops side by
-side, then one reading per run). The conditioning report's table lives with its report
-(:meth:`hexkit.studies.conditioning.ConditionReport.format_text`).
+side, then one reading per run), :func:`condition_text` (``hexkit condition``: cond(G) and the
+INDI margins over the pose sets), :func:`verification_table`, :func:`margin_run_line` and
+:func:`verification_intro` (``hexkit condition --verify-margin``) and :func:`sweep_table`
+(``hexkit sweep``).
 """
 
 from __future__ import annotations
 
+import math
+
+from ..choices import DOFS as POSE_DOFS
 from ..sim.results import saturation_notes
+from ..studies.conditioning import K_KEYS
+from ..studies.margins import SCENARIO
 from ..studies.motion_tests import DOFS
 from ..studies.paper import pair_rows
 
-__all__ = ["certify_table", "format_paper_table", "run_table", "stroke_table"]
+__all__ = ["certify_table", "condition_text", "format_paper_table", "margin_run_line", "run_table", "stroke_table",
+           "sweep_table", "verification_intro", "verification_table"]
 
 
 def _rule(head: str) -> list[str]:
@@ -82,4 +90,102 @@ def format_paper_table(rows: list[dict]) -> str:
     claim = any(r.get("paper_figure") for r in rows)
     lines.append("\nReading (paper claim for INDI: every leg within 2 mm, Figs. 5-7):" if claim else "\nReading:")
     lines += [f"  {r['scenario']:<20} [{r['loop']:>5}] {r['reading']}" for r in rows]
+    return "\n".join(lines)
+
+
+def _fmt_offset(off) -> str:
+    parts = [f"{d}={x:+.3f} m" if i < 3 else f"{d}={math.degrees(x):+.1f} deg"
+             for i, (d, x) in enumerate(zip(POSE_DOFS, off)) if x != 0]
+    return ", ".join(parts) or "neutral"
+
+
+def _fmt_k(lo: float, hi: float) -> str:
+    if not math.isfinite(hi):
+        return "none" if math.isnan(hi) else f"({lo:.4g}, inf)"
+    return f"({lo:.4g}, {hi:.4g})"
+
+
+def condition_text(report) -> str:
+    """The tables ``hexkit condition`` prints of a
+    :class:`hexkit.studies.conditioning.ConditionReport` (units in the headers)."""
+    j = report.to_json()
+    n, w = j["neutral"], j["workspace"]
+    lines = ["SRS hexapod: G = H^T M^-1 H (platform + legs), G_s = platform only (Eq. 24)",
+             f"neutral pose: cond(G) = {n['cond']:.4f}, sigma(G) = [{n['sigma_min']:.4e}, {n['sigma_max']:.4e}] "
+             f"1/kg, cond(G_s) = {n['cond_platform']:.4f}"]
+    cells = [f"{d} {lo:+.3f}..{hi:+.3f} m" if d in "xyz" else f"{d} {math.degrees(lo):+.1f}..{math.degrees(hi):+.1f} deg"
+             for d, (lo, hi) in j["reach_m_rad"].items()]
+    lines += ["reachable along each DOF from neutral: " + ", ".join(cells), ""]
+    head = (f"{'set':<34}{'poses':>7}{'reach.':>7}{'cond min':>10}{'median':>9}{'max':>9}{'cond_s med':>11}"
+            f"{'rho_true max':>13}{'rho_sync max':>13}")
+    lines += [head + "   [cond: -, rho: -]", "-" * len(head)]
+    for s in j["sets"] + [dict(w, name="all")]:
+        lines.append(f"{s['name']:<34}{s['n_poses']:>7}{s['n_reachable']:>7}{s['cond_min']:>10.3f}"
+                     f"{s['cond_median']:>9.3f}{s['cond_max']:>9.3f}{s['cond_platform_median']:>11.3f}"
+                     f"{s['rho_true_max']:>13.4f}{s['rho_sync_max']:>13.4f}")
+    lines += [f"best  cond(G) {w['cond_min']:.3f} at {_fmt_offset(w['cond_min_offset'])}",
+              f"worst cond(G) {w['cond_max']:.3f} at {_fmt_offset(w['cond_max_offset'])}", "",
+              f"INDI margin at mass scale k = {report.mass_scale:g} (k: nominal / true platform mass). Schemes: "
+              "true = ideal acceleration, F_0 = F_k-1;",
+              "sync = second-difference acceleration, F_0 = (F_k-1 + F_k-2)/2. rho < 1 converges; 'inner' is the "
+              "force recursion alone (Eq. 23),",
+              "'loop' the frozen-pose loop with the outer PD loop. k ranges are the stable platform-mass scales over "
+              "all poses.",
+              "The simulate/paper scenarios use the sync scheme; paper-setpoint's G_n is setpoint-platform, so its "
+              "`--mass-scale` is predicted stable within 'k sync loop'."]
+    head = (f"{'G_n':<19}{'rho_true@0':>11}{'rho_sync@0':>11}{'rho_true max':>13}{'rho_sync max':>13}"
+            f"{'k true inner':>17}{'k true loop':>17}{'k sync inner':>17}{'k sync loop':>17}")
+    lines += [head, "-" * len(head)]
+    for g, m in j["margin"]["nominals"].items():
+        a, b = m["neutral"], m["workspace"]
+        mark = " *" if g == report.nominal else ""
+        lines.append(f"{g + mark:<19}{a['rho_true']:>11.4f}{a['rho_sync']:>11.4f}{b['rho_true_max']:>13.4f}"
+                     f"{b['rho_sync_max']:>13.4f}" + "".join(f"{_fmt_k(b[f'k_lower_{k}'], b[f'k_upper_{k}']):>17}"
+                                                             for k in K_KEYS))
+    return "\n".join(lines)
+
+
+def verification_table(v) -> str:
+    """The boundary checks of a :class:`hexkit.studies.margins.MarginVerification`, one row each."""
+    head = (f"{'scheme':<7}{'side':<7}{'pred. inner k':>14}{'sim/inner-1':>12}{'pred. loop k':>14}"
+            f"{'sim/loop-1':>12}{'simulated k':>13}{'confirmed':>11}")
+    lines = [head + "   [k: -]", "-" * len(head)]
+    for o in v.rows():
+        inner = "none (0)" if o["predicted_inner_k"] <= 0 else f"{o['predicted_inner_k']:.4f}"
+        rel_inner = "-" if o["relative_difference_inner"] is None else f"{o['relative_difference_inner']:+.2%}"
+        lines.append(f"{o['scheme']:<7}{o['side']:<7}{inner:>14}{rel_inner:>12}{o['predicted_loop_k']:>14.4f}"
+                     f"{o['relative_difference_loop']:>+12.2%}{o['simulated_k']:>13.4f}{str(o['confirmed']):>11}")
+    return "\n".join(lines)
+
+
+def margin_run_line(r) -> str:
+    """One line per simulated run (a :class:`hexkit.studies.margins.MarginRun`), for progress."""
+    state = "converged" if r.converged else "DIVERGED"
+    g = "inf" if not math.isfinite(r.growth_per_sample) else f"{r.growth_per_sample:.5f}"
+    return f"  {r.scheme:<5} k = {r.k:<8.5g} growth per sample {g:>8} (predicted {r.predicted_rho:.5f})  {state}"
+
+
+def verification_intro(duration: float) -> str:
+    """The line that introduces the runs of a margin verification of ``duration`` [s] runs."""
+    return (f"margin verification: scenario {SCENARIO} (circle, set-point G_n, platform-only M_s, friction), "
+            f"{duration:g} s runs, pulse response growth per sample")
+
+
+def _value(v) -> str:
+    return f"{v:>24.6g}" if isinstance(v, (int, float)) else f"{v!s:>24}"
+
+
+def sweep_table(result) -> str:
+    """A :class:`hexkit.studies.sweeps.SweepResult` as a text table (units in the headers)."""
+    unit = f" [{result.unit}]" if result.unit else ""
+    head = (f"{(result.axis or 'scenario') + unit:>24} {'max err [mm]':>12} {'rms err [mm]':>12} {'max F [kN]':>10} "
+            f"{'steps':>7} {'wall [s]':>8}  status")
+    lines = [head, "-" * len(head)]
+    for r in result.rows():
+        if r["status"] == "failed":
+            lines.append(f"{_value(r['value'])} {'-':>12} {'-':>12} {'-':>10} {'-':>7} {'-':>8}  FAILED: {r['message']}")
+            continue
+        status = ("DIVERGED" if r["status"] == "diverged" else "ok") + (" (reused)" if r["source"] == "reused" else "")
+        lines.append(f"{_value(r['value'])} {1e3 * r['max_abs_leg_error_m']:>12.5f} {1e3 * r['rms_leg_error_m']:>12.5f} "
+                     f"{1e-3 * r['max_abs_force_N']:>10.2f} {r['steps']:>7d} {r['wall_time_s']:>8.2f}  {status}")
     return "\n".join(lines)

@@ -3,9 +3,10 @@
 :func:`condition_report` evaluates the pose sets (:mod:`hexkit.studies.pose_sets`) through the batched
 maps (:func:`hexkit.studies.workspace.conditioning_map`, :func:`hexkit.studies.margins.margin_map` for every
 G_n of :data:`hexkit.studies.margins.NOMINALS`) and returns one frozen :class:`ConditionReport`: its
-tables (:meth:`~ConditionReport.format_text`), its JSON (:meth:`~ConditionReport.to_json`, the
-contract of DESIGN.md section 5 plus the margin fields) and its CSV, one row per pose
-(:meth:`~ConditionReport.write_csv`); the figure is :func:`hexkit.report.figures.plot_condition`.
+JSON (:meth:`~ConditionReport.to_json`, the contract of DESIGN.md section 5 plus the margin
+fields); its tables are :func:`hexkit.report.tables.condition_text`, its CSV, one row per pose,
+:func:`hexkit.report.outputs.write_condition_csv` and its figure
+:func:`hexkit.report.figures.plot_condition`.
 
 CSV columns (unreachable poses are kept: ``reachable`` 0 and the metrics NaN):
 ``set`` (the pose set's name); ``x_m`` ... ``yaw_rad``, the offset from neutral; ``reachable``
@@ -21,30 +22,27 @@ the outer PD loop; ``k_lower_loop_*`` / ``k_upper_loop_*``, the platform-mass sc
 
 from __future__ import annotations
 
-import csv
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from .._version import __version__
-from ..choices import DOFS
 from ..control.nominal import NominalG
 from ..control.protocol import LoopGains
 from ..errors import UnknownOptionError
-from ..io import atomic_write
 from ..model.loader import load
 from ..validate import limited
-from .margins import NOMINALS, SCHEMES, margin_map, stable_lambda_interval
+from .margins import NOMINALS, SCHEMES, MarginMap, margin_map, stable_lambda_interval
 from .pose_sets import pose_sets
-from .workspace import UNITS, Workspace, WorkspaceError, conditioning_map, reach_limits, sample_workspace
+from .workspace import Workspace, WorkspaceError, conditioning_map, reach_limits, sample_workspace
 
-__all__ = ["ConditionReport", "K_KEYS", "Margins", "PoseSetResult", "condition_report"]
+__all__ = ["ConditionReport", "K_KEYS", "PoseSetResult", "condition_report"]
 
 K_KEYS = ("true", "loop_true", "sync", "loop_sync")
 """Margins with a stable k interval: inner recursion ("true", "sync") and loop ("loop_*")."""
-_SCHEMES = ("true", "sync")
 _CHUNK = 4096  # poses per batched evaluation (bounds the memory of the 6 x 6 stacks)
 
 
@@ -61,55 +59,6 @@ def _stats(x: np.ndarray) -> tuple[float, float, float]:
 
 
 @dataclass(frozen=True)
-class Margins:
-    """INDI margins of one G_n over a pose set; arrays of shape (N,), NaN where unreachable.
-
-    Attributes:
-        rho, rho_loop: scheme ("true", "sync") -> inner-recursion / frozen-pose-loop spectral radius [-].
-        k_lower, k_upper: key of :data:`K_KEYS` -> the stable interval of the mass scale k [-].
-    """
-
-    rho: dict
-    rho_loop: dict
-    k_lower: dict
-    k_upper: dict
-
-    @classmethod
-    def empty(cls, n: int) -> "Margins":
-        return cls({s: _nan(n) for s in _SCHEMES}, {s: _nan(n) for s in _SCHEMES},
-                   {k: _nan(n) for k in K_KEYS}, {k: _nan(n) for k in K_KEYS})
-
-    def fill(self, idx: np.ndarray, mm) -> None:
-        """Write a :class:`hexkit.studies.margins.MarginMap` of the poses ``idx`` into the arrays."""
-        for s in _SCHEMES:
-            self.rho[s][idx], self.rho_loop[s][idx] = mm.rho[s], mm.rho_loop[s]
-        for k in K_KEYS:
-            self.k_lower[k][idx], self.k_upper[k][idx] = mm.k_bounds[k]
-
-    @classmethod
-    def concatenate(cls, parts: list["Margins"]) -> "Margins":
-        return cls(*({key: np.concatenate([getattr(p, name)[key] for p in parts]) for key in getattr(parts[0], name)}
-                     for name in ("rho", "rho_loop", "k_lower", "k_upper")))
-
-    def at(self, i: int) -> dict:
-        """The four spectral radii at pose ``i`` (JSON keys ``rho_true`` ... ``rho_loop_sync``)."""
-        return {**{f"rho_{s}": float(self.rho[s][i]) for s in _SCHEMES},
-                **{f"rho_loop_{s}": float(self.rho_loop[s][i]) for s in _SCHEMES}}
-
-    def summary(self) -> dict:
-        """Median and max of each radius; the k interval stable at every pose (max of the lower
-        ends, min of the upper ends)."""
-        out = {}
-        for s in _SCHEMES:
-            for kind, values in (("rho", self.rho[s]), ("rho_loop", self.rho_loop[s])):
-                _, out[f"{kind}_{s}_median"], out[f"{kind}_{s}_max"] = _stats(values)
-            for k in (s, f"loop_{s}"):
-                out[f"k_lower_{k}"] = float(np.nanmax(self.k_lower[k]))
-                out[f"k_upper_{k}"] = float(np.nanmin(self.k_upper[k]))
-        return out
-
-
-@dataclass(frozen=True)
 class PoseSetResult:
     """One pose set and its maps; arrays have one row per pose, NaN where unreachable.
 
@@ -119,7 +68,7 @@ class PoseSetResult:
             it came from (None for the neutral pose and the union).
         cond, cond_platform: cond(G), cond(G_s), (N,). singular_values,
             singular_values_platform: descending, (N, 6) [1/kg].
-        margins: G_n name -> :class:`Margins`.
+        margins: G_n name -> :class:`hexkit.studies.margins.MarginMap` (one row per pose).
     """
 
     name: str
@@ -140,7 +89,7 @@ class PoseSetResult:
         ws = Workspace(*(np.concatenate([getattr(p.workspace, f) for p in parts]) for f in ("offsets", "reachable", "lengths")))
         arrays = (np.concatenate([getattr(p, f) for p in parts])
                   for f in ("cond", "cond_platform", "singular_values", "singular_values_platform"))
-        margins = {n: Margins.concatenate([p.margins[n] for p in parts]) for n in parts[0].margins}
+        margins = {n: MarginMap.concatenate([p.margins[n] for p in parts]) for n in parts[0].margins}
         return cls(name, ws, None, *arrays, margins)
 
     def summary(self, nominal: str) -> dict:
@@ -175,7 +124,7 @@ def evaluate_set(hexapod, name: str, workspace, source, nominals, mass_scale: fl
     if ok.size == 0:
         raise WorkspaceError(n, f"poses of {name}")
     cond, cond_p, sv, sv_p = _nan(n), _nan(n), _nan(n, 6), _nan(n, 6)
-    margins = {g: Margins.empty(n) for g in nominals}
+    chunks = {g: [] for g in nominals}
     if progress:
         progress(n - ok.size)
     for a in range(0, ok.size, _CHUNK):
@@ -183,23 +132,12 @@ def evaluate_set(hexapod, name: str, workspace, source, nominals, mass_scale: fl
         sub = Workspace(workspace.offsets[idx], np.ones(idx.size, bool), workspace.lengths[idx])
         cm = conditioning_map(hexapod, sub)
         cond[idx], cond_p[idx], sv[idx], sv_p[idx] = cm.cond, cm.cond_platform, cm.singular_values, cm.singular_values_platform
-        for g, m in margins.items():
-            m.fill(idx, margin_map(hexapod, sub, NominalG.parse(g, mass_scale), gains, dt))
+        for g, parts in chunks.items():
+            parts.append(margin_map(hexapod, sub, NominalG.parse(g, mass_scale), gains, dt))
         if progress:
             progress(idx.size)
+    margins = {g: MarginMap.concatenate(parts).scatter(ok, n) for g, parts in chunks.items()}
     return PoseSetResult(name, workspace, source, cond, cond_p, sv, sv_p, margins)
-
-
-def _fmt_offset(off) -> str:
-    parts = [f"{d}={x:+.3f} m" if i < 3 else f"{d}={math.degrees(x):+.1f} deg"
-             for i, (d, x) in enumerate(zip(DOFS, off)) if x != 0]
-    return ", ".join(parts) or "neutral"
-
-
-def _fmt_k(lo: float, hi: float) -> str:
-    if not math.isfinite(hi):
-        return "none" if math.isnan(hi) else f"({lo:.4g}, inf)"
-    return f"({lo:.4g}, {hi:.4g})"
 
 
 @dataclass(frozen=True)
@@ -265,61 +203,6 @@ class ConditionReport:
         out.update(wall_time_s=self.wall_time_s, hexkit_version=__version__, parameters=self.parameters)
         return out
 
-    def format_text(self) -> str:
-        """The tables ``hexkit condition`` prints (units in the headers)."""
-        j = self.to_json()
-        n, w = j["neutral"], j["workspace"]
-        lines = ["SRS hexapod: G = H^T M^-1 H (platform + legs), G_s = platform only (Eq. 24)",
-                 f"neutral pose: cond(G) = {n['cond']:.4f}, sigma(G) = [{n['sigma_min']:.4e}, {n['sigma_max']:.4e}] "
-                 f"1/kg, cond(G_s) = {n['cond_platform']:.4f}"]
-        cells = [f"{d} {lo:+.3f}..{hi:+.3f} m" if d in "xyz" else f"{d} {math.degrees(lo):+.1f}..{math.degrees(hi):+.1f} deg"
-                 for d, (lo, hi) in j["reach_m_rad"].items()]
-        lines += ["reachable along each DOF from neutral: " + ", ".join(cells), ""]
-        head = (f"{'set':<34}{'poses':>7}{'reach.':>7}{'cond min':>10}{'median':>9}{'max':>9}{'cond_s med':>11}"
-                f"{'rho_true max':>13}{'rho_sync max':>13}")
-        lines += [head + "   [cond: -, rho: -]", "-" * len(head)]
-        for s in j["sets"] + [dict(w, name="all")]:
-            lines.append(f"{s['name']:<34}{s['n_poses']:>7}{s['n_reachable']:>7}{s['cond_min']:>10.3f}"
-                         f"{s['cond_median']:>9.3f}{s['cond_max']:>9.3f}{s['cond_platform_median']:>11.3f}"
-                         f"{s['rho_true_max']:>13.4f}{s['rho_sync_max']:>13.4f}")
-        lines += [f"best  cond(G) {w['cond_min']:.3f} at {_fmt_offset(w['cond_min_offset'])}",
-                  f"worst cond(G) {w['cond_max']:.3f} at {_fmt_offset(w['cond_max_offset'])}", "",
-                  f"INDI margin at mass scale k = {self.mass_scale:g} (k: nominal / true platform mass). Schemes: "
-                  "true = ideal acceleration, F_0 = F_k-1;",
-                  "sync = second-difference acceleration, F_0 = (F_k-1 + F_k-2)/2. rho < 1 converges; 'inner' is the "
-                  "force recursion alone (Eq. 23),",
-                  "'loop' the frozen-pose loop with the outer PD loop. k ranges are the stable platform-mass scales over "
-                  "all poses.",
-                  "The simulate/paper scenarios use the sync scheme; paper-setpoint's G_n is setpoint-platform, so its "
-                  "`--mass-scale` is predicted stable within 'k sync loop'."]
-        head = (f"{'G_n':<19}{'rho_true@0':>11}{'rho_sync@0':>11}{'rho_true max':>13}{'rho_sync max':>13}"
-                f"{'k true inner':>17}{'k true loop':>17}{'k sync inner':>17}{'k sync loop':>17}")
-        lines += [head, "-" * len(head)]
-        for g, m in j["margin"]["nominals"].items():
-            a, b = m["neutral"], m["workspace"]
-            mark = " *" if g == self.nominal else ""
-            lines.append(f"{g + mark:<19}{a['rho_true']:>11.4f}{a['rho_sync']:>11.4f}{b['rho_true_max']:>13.4f}"
-                         f"{b['rho_sync_max']:>13.4f}" + "".join(f"{_fmt_k(b[f'k_lower_{k}'], b[f'k_upper_{k}']):>17}"
-                                                                 for k in K_KEYS))
-        return "\n".join(lines)
-
-    def write_csv(self, path) -> None:
-        """One row per pose, the neutral pose first (columns in the module docstring), atomically."""
-        keys = ("rho_true", "rho_sync", "rho_loop_true", "rho_loop_sync")
-        bounds = ("k_lower_loop_true", "k_upper_loop_true", "k_lower_loop_sync", "k_upper_loop_sync")
-        with atomic_write(path, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["set", *(f"{d}_{u}" for d, u in zip(DOFS, UNITS)), "reachable", "cond", "sigma_min_per_kg",
-                        "sigma_max_per_kg", "cond_platform", *keys, *bounds])
-            for s in (self.neutral, *self.sets):
-                m = s.margins[self.nominal]
-                series = [s.cond, s.singular_values[:, -1], s.singular_values[:, 0], s.cond_platform,
-                          m.rho["true"], m.rho["sync"], m.rho_loop["true"], m.rho_loop["sync"],
-                          m.k_lower["loop_true"], m.k_upper["loop_true"], m.k_lower["loop_sync"], m.k_upper["loop_sync"]]
-                for i, off in enumerate(s.workspace.offsets):
-                    w.writerow([s.name, *(f"{x:.9g}" for x in off), int(s.workspace.reachable[i]),
-                                *(f"{float(x[i]):.9g}" for x in series)])
-
 
 def condition_report(hexapod=None, sets=None, nominal: str = "setpoint-platform", mass_scale: float = 1.0,
                      scheme: str = "sync", progress: Callable[[int], None] | None = None) -> ConditionReport:
@@ -336,9 +219,6 @@ def condition_report(hexapod=None, sets=None, nominal: str = "setpoint-platform"
         UnknownOptionError: an unknown nominal or scheme. WorkspaceError: a set with no
         reachable pose. ParameterError: a bad mass scale.
     """
-    import time
-
-
     if nominal not in NOMINALS:
         raise UnknownOptionError("nominal G_n", nominal, NOMINALS)
     if scheme not in SCHEMES:

@@ -5,7 +5,7 @@ The simulation holds the GIL, so cases scale with processes, not threads. The lo
 created on first use and reused by every later sweep or study of the process (a spawned worker
 pays its imports and the URDF load once, a few seconds, and then only the runs); it grows on
 demand up to its size, so a two-case study starts two workers, not one per CPU. Workers exit
-with the process that started them (:func:`hexkit.studies.store.die_with_parent`). By default a
+with the process that started them (:func:`die_with_parent`). By default a
 single case, or a plan smaller than :data:`SMALL_PLAN_STEPS` while no pool is warm, runs in this
 process: starting workers would cost more than it saves.
 
@@ -19,19 +19,23 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import signal
+import sys
+import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, wait
-from typing import Iterator, NamedTuple
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from typing import Callable, Iterator, NamedTuple
+
+import numpy as np
 
 from .. import _version
 from .._lazy import optional
 from ..errors import HexkitError
-from ..model.loader import default_urdf_path
+from ..model.loader import default_urdf_path, load
 from ..validate import name, number
-from .store import die_with_parent
 
-__all__ = ["Job", "SchedulerError", "SchedulerLostError", "dask_executor", "local_executor", "model_spec",
-           "outcomes", "run_case", "run_case_result", "shared_pool"]
+__all__ = ["InlineExecutor", "Job", "ReportingExecutor", "SchedulerError", "SchedulerLostError", "dask_executor",
+           "die_with_parent", "local_executor", "model_spec", "outcomes", "run_case", "run_case_result", "shared_pool"]
 
 IN_PROCESS = "in-process"  # model_spec of a model that cannot be reloaded from its URDF
 
@@ -47,6 +51,35 @@ class SchedulerLostError(SchedulerError):
     exit_code = 1
 
 
+class InlineExecutor(Executor):
+    """Runs each submitted call at once, in this process, and returns its finished future."""
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as exc:  # the caller reads it from the future, as from a worker's
+            future.set_exception(exc)
+        return future
+
+
+class ReportingExecutor:
+    """Forwards to ``inner`` (any concurrent.futures-style executor) and calls ``on_done()``
+    when each submitted call finishes, successfully or not. Other attributes (e.g. a Dask
+    executor's ``health``) are the inner executor's."""
+
+    def __init__(self, inner, on_done: Callable[[], None]):
+        self._inner, self._on_done = inner, on_done
+
+    def submit(self, fn, /, *args, **kwargs):
+        future = self._inner.submit(fn, *args, **kwargs)
+        future.add_done_callback(lambda _future: self._on_done())
+        return future
+
+    def __getattr__(self, name: str):
+        return getattr(self._inner, name)
+
+
 # ----------------------------------------------------------------------------------- models
 
 _MODELS: dict = {}
@@ -55,8 +88,6 @@ _MODELS: dict = {}
 def _model(spec):
     """The model named by ``spec`` (see :func:`model_spec`), loaded once per process."""
     if spec not in _MODELS:
-        from ..model.loader import load
-
         _MODELS[spec] = load() if spec is None else load(spec[0], gravity=spec[1])
     return _MODELS[spec]
 
@@ -66,9 +97,6 @@ def model_spec(hexapod):
     :data:`IN_PROCESS` when the model differs from what its URDF loads to."""
     if hexapod is None:
         return None
-    import numpy as np
-
-
     gravity = float(-hexapod.model.gravity.linear[2])
     spec = (str(hexapod.urdf_path), gravity)
     if os.path.realpath(spec[0]) == os.path.realpath(default_urdf_path()) and gravity == 9.81:
@@ -118,6 +146,30 @@ def run_case_result(scenario, duration: float, version: str | None = None, model
 
 
 # ----------------------------------------------------------------------------------- executors
+
+def die_with_parent() -> None:
+    """Make this (worker) process exit when its parent dies, however the parent dies (SIGKILL
+    included): Linux's PR_SET_PDEATHSIG, plus a thread that watches the parent pid elsewhere."""
+    spawner = multiprocessing.parent_process()
+    parent = spawner.pid if spawner is not None else os.getppid()
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # the parent died before the call above
+        os._exit(1)
+
+    def watch():
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="hexkit-parent-watch", daemon=True).start()
 
 
 def _init_worker() -> None:

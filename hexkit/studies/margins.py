@@ -47,7 +47,7 @@ transient cancel, so its envelope decays (converged) or grows (diverged) at the 
 radius, which is measured by a log-linear fit over the second half of the run and compared with
 the predicted one. A run stopped by the simulator's divergence check counts as diverged. The
 runs of each step (the pair of one k; the four of the two k around a predicted boundary) are a
-plan of named scenarios on the study engine (:func:`hexkit.studies.sweeps.map_scenarios`), so
+plan of named scenarios on the sweep engine (:func:`hexkit.studies.sweeps.map_scenarios`), so
 they run at once on local processes. The acceleration scheme follows the margin: "true" runs
 with ``SensorParams(acceleration="true")`` (F_0 = F_{k-1}), "sync" with the default
 second-difference sensor and synchronised F_0. The predicted boundary of a run is the worst
@@ -76,7 +76,7 @@ from ..model.batch import BatchKinematics, batch_kinematics, cartesian_mass_batc
 from ..model.dynamics import ConstrainedDynamics
 from ..model.effectiveness import effectiveness_pinocchio
 from ..model.kinematics import Pose
-from ..model.loader import HexapodModel
+from ..model.loader import HexapodModel, load
 from ..model.newton_euler import MassProperties
 from ..sim.scenarios import Scenario, get_scenario
 from ..validate import number
@@ -96,9 +96,6 @@ __all__ = [
     "SampledLoop",
     "bisect_boundary",
     "check_boundary",
-    "check_requested",
-    "describe",
-    "format_run",
     "inner_radius",
     "loop_radius",
     "margin_map",
@@ -112,8 +109,8 @@ __all__ = [
     "simulate_margin",
     "simulate_margins",
     "stable_lambda_interval",
+    "verification_plan",
     "verify_margins",
-    "verify_options",
 ]
 
 SCHEMES = ("true", "sync")
@@ -598,6 +595,49 @@ class MarginMap(NamedTuple):
     k_bounds: dict
     lambda_intervals: dict
 
+    @classmethod
+    def concatenate(cls, parts: list["MarginMap"]) -> "MarginMap":
+        """The maps of consecutive pose sets (one G_n) as one map."""
+        first = parts[0]
+
+        def cat(get):
+            return np.concatenate([get(p) for p in parts])
+
+        return cls(first.nominal, cat(lambda p: p.eigenvalues), {s: cat(lambda p: p.rho[s]) for s in first.rho},
+                   {s: cat(lambda p: p.rho_loop[s]) for s in first.rho_loop},
+                   {k: (cat(lambda p: p.k_bounds[k][0]), cat(lambda p: p.k_bounds[k][1])) for k in first.k_bounds},
+                   first.lambda_intervals)
+
+    def scatter(self, rows: np.ndarray, n: int) -> "MarginMap":
+        """This map's poses placed at ``rows`` of an ``n``-pose set, NaN at the others."""
+        def full(a):
+            out = np.full((n,) + a.shape[1:], np.nan)
+            out[rows] = a
+            return out
+
+        return self._replace(eigenvalues=full(self.eigenvalues), rho={s: full(a) for s, a in self.rho.items()},
+                             rho_loop={s: full(a) for s, a in self.rho_loop.items()},
+                             k_bounds={k: (full(lo), full(hi)) for k, (lo, hi) in self.k_bounds.items()})
+
+    def at(self, i: int) -> dict:
+        """The four spectral radii at pose ``i`` (JSON keys ``rho_true`` ... ``rho_loop_sync``)."""
+        return {**{f"rho_{s}": float(self.rho[s][i]) for s in SCHEMES},
+                **{f"rho_loop_{s}": float(self.rho_loop[s][i]) for s in SCHEMES}}
+
+    def summary(self) -> dict:
+        """Median and max of each radius over the finite values (NaN without any); the k
+        interval stable at every pose (max of the lower ends, min of the upper ends)."""
+        out = {}
+        for s in SCHEMES:
+            for kind, values in (("rho", self.rho[s]), ("rho_loop", self.rho_loop[s])):
+                finite = values[np.isfinite(values)]
+                out[f"{kind}_{s}_median"], out[f"{kind}_{s}_max"] = ((float(np.median(finite)), float(finite.max()))
+                                                                    if finite.size else (math.nan, math.nan))
+            for k in (s, f"loop_{s}"):
+                out[f"k_lower_{k}"] = float(np.nanmax(self.k_bounds[k][0]))
+                out[f"k_upper_{k}"] = float(np.nanmin(self.k_bounds[k][1]))
+        return out
+
 
 def margin_map(hexapod: HexapodModel, workspace: Workspace, nominal: NominalG = NominalG("setpoint", "platform"),
                gains: LoopGains = LoopGains(), dt: float = 1e-3, mp: MassProperties | None = None) -> MarginMap:
@@ -762,7 +802,7 @@ def _growth(d: np.ndarray, window: int = 20) -> float:
 def simulate_margins(hexapod: HexapodModel, ks, scheme: str, scenario: str | Scenario = "paper-setpoint",
                      duration: float = 0.6, workers: int | None = None, executor=None) -> list[MarginRun]:
     """Run the scenario at each mass scale of ``ks`` with and without the reference pulse (see
-    the module docstring), all runs at once on the study engine (:func:`hexkit.studies.sweeps.map_scenarios`),
+    the module docstring), all runs at once on the sweep engine (:func:`hexkit.studies.sweeps.map_scenarios`),
     and classify each loop as converged or diverged.
 
     Raises:
@@ -943,59 +983,25 @@ class MarginVerification:
         return {"scenario": SCENARIO, "duration_s": self.duration, "bisect_tol": self.bisect_tol,
                 "boundaries": self.rows()}
 
-    def format_table(self) -> str:
-        head = (f"{'scheme':<7}{'side':<7}{'pred. inner k':>14}{'sim/inner-1':>12}{'pred. loop k':>14}"
-                f"{'sim/loop-1':>12}{'simulated k':>13}{'confirmed':>11}")
-        lines = [head + "   [k: -]", "-" * len(head)]
-        for o in self.rows():
-            inner = "none (0)" if o["predicted_inner_k"] <= 0 else f"{o['predicted_inner_k']:.4f}"
-            rel_inner = "-" if o["relative_difference_inner"] is None else f"{o['relative_difference_inner']:+.2%}"
-            lines.append(f"{o['scheme']:<7}{o['side']:<7}{inner:>14}{rel_inner:>12}{o['predicted_loop_k']:>14.4f}"
-                         f"{o['relative_difference_loop']:>+12.2%}{o['simulated_k']:>13.4f}{str(o['confirmed']):>11}")
-        return "\n".join(lines)
 
 
-def format_run(r) -> str:
-    """One line per simulated run (a :class:`MarginRun`), for progress."""
-    state = "converged" if r.converged else "DIVERGED"
-    g = "inf" if not math.isfinite(r.growth_per_sample) else f"{r.growth_per_sample:.5f}"
-    return f"  {r.scheme:<5} k = {r.k:<8.5g} growth per sample {g:>8} (predicted {r.predicted_rho:.5f})  {state}"
-
-
-def describe(duration: float) -> str:
-    """The line that introduces the runs of a verification."""
-    return (f"margin verification: scenario {SCENARIO} (circle, set-point G_n, platform-only M_s, friction), "
-            f"{duration:g} s runs, pulse response growth per sample")
-
-
-def check_requested(verify_margin: bool, **options) -> None:
-    """The ``--verify-*`` options (name -> value, None when not given) apply only with
-    ``--verify-margin``.
-
-    Raises:
-        ParameterError: one given without it.
-    """
-    given = [option for option, value in options.items() if value is not None]
-    if given and not verify_margin:
-        raise ParameterError(given[0], "only applies together with --verify-margin")
-
-
-def verify_options(scheme: str = "both", side: str = "both", bisect_tol: float | None = None,
-                   duration: float | None = None) -> dict:
-    """The checked options of :func:`verify_margins` (defaults: both schemes and sides, tolerance
-    0.01, 0.6 s runs), to validate them before any work.
+def verification_plan(scheme: str = "both", side: str = "both", bisect_tol: float | None = None,
+                      duration: float | None = None, names: tuple = ("scheme", "side", "bisect_tol", "duration")) -> dict:
+    """The checked arguments of :func:`verify_margins` (defaults: both schemes and sides, tolerance
+    0.01, 0.6 s runs), to validate them before any work; ``names`` are the four arguments' names
+    in the errors (a command line passes its options').
 
     Raises:
         UnknownOptionError: an unknown scheme or side. ParameterError: a bad tolerance or duration.
     """
     chosen = []
-    for given, valid, what in ((scheme, SCHEMES, "--verify-scheme"), (side, SIDES, "--verify-side")):
+    for given, valid, what in ((scheme, SCHEMES, names[0]), (side, SIDES, names[1])):
         if given != "both" and given not in valid:
             raise UnknownOptionError(what, given, tuple(valid) + ("both",))
         chosen.append(tuple(valid) if given == "both" else (given,))
-    bisect_tol = number(0.01 if bisect_tol is None else bisect_tol, "--verify-tol", minimum=0, maximum=0.5,
+    bisect_tol = number(0.01 if bisect_tol is None else bisect_tol, names[2], minimum=0, maximum=0.5,
                         inclusive_max=False)
-    duration = number(0.6 if duration is None else duration, "--verify-duration", minimum=0, maximum=10, unit="s")
+    duration = number(0.6 if duration is None else duration, names[3], minimum=0, maximum=10, unit="s")
     return {"schemes": chosen[0], "sides": chosen[1], "bisect_tol": bisect_tol, "duration": duration}
 
 
@@ -1012,12 +1018,10 @@ def verify_margins(hexapod=None, scheme: str = "both", side: str = "both", bisec
         progress: Called with each :class:`MarginRun` as it finishes.
 
     Raises:
-        UnknownOptionError, ParameterError: as :func:`verify_options`.
+        UnknownOptionError, ParameterError: as :func:`verification_plan`.
     """
-    o = verify_options(scheme, side, bisect_tol, duration)
+    o = verification_plan(scheme, side, bisect_tol, duration)
     if hexapod is None:
-        from ..model.loader import load
-
         hexapod = load()
     checks = tuple(check_boundary(hexapod, sc, sd, 0.05, o["bisect_tol"], duration=o["duration"], progress=progress)
                    for sc in o["schemes"] for sd in o["sides"])

@@ -16,15 +16,18 @@ run listed and this one did not write are removed before the new manifest appear
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
+import numpy as np
+
 from ..errors import HexkitError, UnknownOptionError
 from ..io import provenance
-from ..progress import InlineExecutor, ReportingExecutor, progress_bar
+from ..progress import progress_bar
 from ..sim.results import saturation_notes
 from ..sim.scenarios import PAPER_SCENARIOS, SCENARIOS, SRS_TWIN, get_scenario
-from .executors import local_executor
+from .executors import InlineExecutor, ReportingExecutor, local_executor
 from .sweeps import map_scenarios
 
 __all__ = ["PAPER_BOUND_M", "PaperPair", "PaperReproduction", "pair_rows", "paper_plan",
@@ -132,9 +135,6 @@ def pair_rows(rows: list[dict]) -> list[list[dict]]:
 def reading(result, loop: str) -> str:
     """One line: the run's max error and when, against the paper's bound, the error after the
     first 5 s (past start transients and the SRS-like fade-in), and what it is made of."""
-    import numpy as np
-
-
     s = result.summary()
     e = 1e3 * s["max_abs_leg_error_m"]
     sc = SCENARIOS.get(result.scenario)
@@ -203,9 +203,6 @@ def reproduce_paper(duration: float = 10.0, scenarios: Sequence[str] | None = No
         UnknownOptionError: an unknown scenario name (before anything runs).
         HexkitError: a run failed (not a divergence: that is reported in its result).
     """
-    import contextlib
-
-
     plan = paper_plan(scenarios, extra)
     with contextlib.ExitStack() as stack:
         if progress is True:

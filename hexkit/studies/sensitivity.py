@@ -1,6 +1,6 @@
 """Parameter studies built on scenarios: plain functions of (scenario, values) -> list of dicts.
 
-Each study is a plan of named scenarios on the study engine (:mod:`hexkit.studies.sweeps`: local
+Each study is a plan of named scenarios on the sweep engine (:mod:`hexkit.studies.sweeps`: local
 processes by default, in-process with ``workers=0``, or any executor). It runs one simulation
 per value, from a copy of the scenario with one thing changed, and returns the JSON summary of :meth:`hexkit.sim.results.SimResult.summary` per run, plus the
 value and ``meets_2mm`` (the paper's max leg error bound, 2e-3 m, met over the whole run without
@@ -36,7 +36,7 @@ __all__ = [
 
 def scenario_study(scenario: Scenario, field: str, values, duration: float | None = None,
                    hexapod: HexapodModel | None = None, workers: int | None = None, executor=None) -> list[dict]:
-    """Run ``scenario`` with ``field`` set to each of ``values``, as one plan of the study engine
+    """Run ``scenario`` with ``field`` set to each of ``values``, as one plan of the sweep engine
     (:func:`hexkit.studies.sweeps.map_scenarios`).
 
     Args:

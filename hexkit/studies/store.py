@@ -17,14 +17,13 @@ from __future__ import annotations
 import json
 import os
 import socket
-import threading
 import time
 import uuid
 from pathlib import Path
 
 from ..io import write_text
 
-__all__ = ["STALE_CLAIM_S", "ResultStore", "die_with_parent"]
+__all__ = ["STALE_CLAIM_S", "ResultStore"]
 
 STALE_CLAIM_S = 3600.0  # a claim from another host older than this is abandoned [s]
 
@@ -176,32 +175,3 @@ class ResultStore:
                 (self.directory / f"{key}.claim").unlink()
             except FileNotFoundError:
                 pass
-
-
-def die_with_parent() -> None:
-    """Make this (worker) process exit when its parent dies, however the parent dies (SIGKILL
-    included): Linux's PR_SET_PDEATHSIG, plus a thread that watches the parent pid elsewhere."""
-    import multiprocessing
-    import signal
-    import sys
-
-    spawner = multiprocessing.parent_process()
-    parent = spawner.pid if spawner is not None else os.getppid()
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
-        except (OSError, AttributeError):
-            pass
-    if os.getppid() != parent:  # the parent died before the call above
-        os._exit(1)
-
-    def watch():
-        while True:
-            time.sleep(1.0)
-            if os.getppid() != parent:
-                os._exit(1)
-
-    threading.Thread(target=watch, name="hexkit-parent-watch", daemon=True).start()

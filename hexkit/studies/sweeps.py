@@ -1,4 +1,4 @@
-"""The study engine: every sweep and study of hexkit runs a plan of cases on one executor layer.
+"""The sweep engine: every sweep and study of hexkit runs a plan of cases on one executor layer.
 
 - A plan (:mod:`hexkit.studies.plan`): one scenario along an axis (:func:`plan_sweep`, ``hexkit
   sweep``, the rate study) or a list of named scenarios (:func:`plan_scenarios`: the error
@@ -11,7 +11,7 @@
   a restart computes only the missing cases. Two sweeps on one store share it: a case claimed
   by one is waited for, not recomputed, by the other; bad case files are moved aside and
   recomputed.
-- The result: :class:`SweepResult` (rows, JSON) and its table (:func:`format_table`); its figure
+- The result: :class:`SweepResult` (rows, JSON); its table is :func:`hexkit.report.tables.sweep_table`, its figure
   is :func:`hexkit.report.figures.plot_sweep`.
 
 :func:`run_plan` runs a plan and returns summaries (stored when ``out`` is given);
@@ -47,7 +47,7 @@ from .executors import Job, model_spec, outcomes
 from .plan import SweepPlan, plan_sweep
 from .store import ResultStore
 
-__all__ = ["SweepResult", "format_table", "map_scenarios", "run_plan", "run_sweep"]
+__all__ = ["SweepResult", "map_scenarios", "run_plan", "run_sweep"]
 
 _CLAIM_POLL_S = 0.5  # how often a sweep looks for cases another sweep on the store is computing [s]
 
@@ -111,28 +111,6 @@ class SweepResult:
                 "seed": self.seed, "hexkit_version": self.version, "n_cases": len(self.values),
                 "n_computed": len(self.computed), "n_reused": len(self.reused), "n_failed": len(self.failed),
                 "wall_time_s": self.wall_time, "store_problems": list(self.problems), "cases": self.rows()}
-
-
-def _value(v) -> str:
-    return f"{v:>24.6g}" if isinstance(v, (int, float)) else f"{v!s:>24}"
-
-
-def format_table(result: SweepResult) -> str:
-    """The sweep as a text table (units in the headers)."""
-    unit = f" [{result.unit}]" if result.unit else ""
-    head = (f"{(result.axis or 'scenario') + unit:>24} {'max err [mm]':>12} {'rms err [mm]':>12} {'max F [kN]':>10} "
-            f"{'steps':>7} {'wall [s]':>8}  status")
-    lines = [head, "-" * len(head)]
-    for r in result.rows():
-        if r["status"] == "failed":
-            lines.append(f"{_value(r['value'])} {'-':>12} {'-':>12} {'-':>10} {'-':>7} {'-':>8}  FAILED: {r['message']}")
-            continue
-        status = ("DIVERGED" if r["status"] == "diverged" else "ok") + (" (reused)" if r["source"] == "reused" else "")
-        lines.append(f"{_value(r['value'])} {1e3 * r['max_abs_leg_error_m']:>12.5f} {1e3 * r['rms_leg_error_m']:>12.5f} "
-                     f"{1e-3 * r['max_abs_force_N']:>10.2f} {r['steps']:>7d} {r['wall_time_s']:>8.2f}  {status}")
-    return "\n".join(lines)
-
-
 
 
 def _check_workers(workers) -> None:

@@ -13,6 +13,7 @@ import pytest
 
 import hexkit as hk
 from hexkit.errors import ParameterError, UnknownOptionError
+from hexkit.report.outputs import write_condition_csv
 from hexkit.studies.conditioning import ConditionReport, condition_report
 from hexkit.studies.pose_sets import GridSlice, RandomSet, parse_grid, parse_range, pose_sets
 
@@ -63,7 +64,8 @@ def test_report_is_frozen_and_counts_every_pose(report):
     u = report.union
     assert u.cond.shape == (65,) and u.singular_values.shape == (65, 6)
     for m in u.margins.values():
-        assert all(a.shape == (65,) for d in (m.rho, m.rho_loop, m.k_lower, m.k_upper) for a in d.values())
+        assert all(a.shape == (65,) for d in (m.rho, m.rho_loop) for a in d.values())
+        assert all(a.shape == (65,) for pair in m.k_bounds.values() for a in pair)
 
 
 def test_neutral_cond_matches_pinocchio(report, hexapod):
@@ -98,7 +100,7 @@ def test_json_carries_version_parameters_and_no_nan(report, tmp_path):
 
 def test_csv_rows_follow_the_sets(report, tmp_path):
     """One row per pose, neutral first, then the sets in order; unreachable rows are NaN."""
-    report.write_csv(tmp_path / "r.csv")
+    write_condition_csv(report, tmp_path / "r.csv")
     with open(tmp_path / "r.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["set"] for r in rows] == ["neutral"] + [report.sets[0].name] * 15 + [report.sets[1].name] * 50

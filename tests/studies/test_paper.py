@@ -7,10 +7,10 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
-from hexkit.progress import InlineExecutor, ReportingExecutor
 from hexkit.report import figures as plots
 from hexkit.report.outputs import write_paper_outputs
 from hexkit.report.tables import format_paper_table
+from hexkit.studies.executors import InlineExecutor, ReportingExecutor
 from hexkit.studies.paper import paper_plan, reproduce_paper
 
 DURATION = 0.02
