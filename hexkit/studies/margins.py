@@ -47,7 +47,7 @@ transient cancel, so its envelope decays (converged) or grows (diverged) at the 
 radius, which is measured by a log-linear fit over the second half of the run and compared with
 the predicted one. A run stopped by the simulator's divergence check counts as diverged. The
 runs of each step (the pair of one k; the four of the two k around a predicted boundary) are a
-plan of named scenarios on the study engine (:func:`hexkit.studies.sweeps.map_scenarios`), so
+plan of named scenarios on the sweep engine (:func:`hexkit.studies.sweeps.map_scenarios`), so
 they run at once on local processes. The acceleration scheme follows the margin: "true" runs
 with ``SensorParams(acceleration="true")`` (F_0 = F_{k-1}), "sync" with the default
 second-difference sensor and synchronised F_0. The predicted boundary of a run is the worst
@@ -76,7 +76,7 @@ from ..model.batch import BatchKinematics, batch_kinematics, cartesian_mass_batc
 from ..model.dynamics import ConstrainedDynamics
 from ..model.effectiveness import effectiveness_pinocchio
 from ..model.kinematics import Pose
-from ..model.loader import HexapodModel
+from ..model.loader import HexapodModel, load
 from ..model.newton_euler import MassProperties
 from ..sim.scenarios import Scenario, get_scenario
 from ..validate import number
@@ -96,9 +96,6 @@ __all__ = [
     "SampledLoop",
     "bisect_boundary",
     "check_boundary",
-    "check_requested",
-    "describe",
-    "format_run",
     "inner_radius",
     "loop_radius",
     "margin_map",
@@ -112,8 +109,8 @@ __all__ = [
     "simulate_margin",
     "simulate_margins",
     "stable_lambda_interval",
+    "verification_plan",
     "verify_margins",
-    "verify_options",
 ]
 
 SCHEMES = ("true", "sync")
@@ -210,14 +207,15 @@ class SampledLoop:
                    scenario.rate_hz, scenario.gains)
 
     def transition(self, lam=None) -> np.ndarray:
-        """The one-step map of the loop's state, per eigenvalue of ``lam`` (array-like, default
-        :attr:`lam`), shape (lam.size, n, n)."""
+        """The one-step map of the loop's state (:class:`_Layout`: only the states this
+        configuration uses), per eigenvalue of ``lam`` (array-like, default :attr:`lam`), shape
+        (lam.size, n, n)."""
         lam = np.asarray(self.lam if lam is None else lam, dtype=float).ravel()
         lay = _Layout(self)
         n = len(lay.names)
         fa = _butter(self.filter_hz, self.rate_hz)
         unit = np.broadcast_to(np.eye(n)[:, None, :], (n, lam.size, n))  # unit[:, j, i]: state e_i, mode j
-        out = _step(self, lay, unit, lam[:, None], _plant(self, lam), fa, fa if self.f0_filter else None)
+        out = _step(self, lay, unit, lam[:, None], _plant(self), fa, fa if self.f0_filter else None)
         return np.transpose(out, (1, 0, 2))
 
     def radius(self, lam=None):
@@ -234,13 +232,44 @@ class SampledLoop:
 
 
 class _Layout:
+    """The named state of a :class:`SampledLoop`, holding only what its configuration uses:
+
+    ``L``, ``Ld`` (length and rate); ``Fa`` (the actuator force) with a plant lag; ``Lh1`` ...
+    (past lengths, as deep as the second difference of a delayed sensor reaches) with a plant
+    lag and the "difference" sensor; ``u1`` ... (past commands) as deep as the sensor of an
+    ideal plant or the F_0 from the commands reaches; ``za*`` / ``zf*`` (filter states) with
+    the acceleration / F_0 filter; ``Fm``, ``ur*``, ``uf*`` (model force and its interval means)
+    with an actuator model. With ideal devices this is (L, Ld, u1) for the "true" scheme and
+    (L, Ld, u1, u2) for "sync", the error loops of docs/robustness.md.
+    """
+
     def __init__(self, loop: SampledLoop):
-        n = 2 + loop.delay
-        self.names = ["L", "Ld", "Fa"] + [f"Lh{j}" for j in range(1, n + 1)] + ["za0", "za1", "zf0", "zf1", "Fm"]
-        self.names += [f"ur{j}" for j in range(1, n + 1)] + [f"uf{j}" for j in range(1, n + 1)]
-        self.names += [f"u{j}" for j in range(1, n + 1)]
-        self.index = {k: i for i, k in enumerate(self.names)}
-        self.n = n
+        d = loop.delay
+        ideal = loop.plant_hz is None
+        model = loop.model_hz is not None
+        names = ["L", "Ld"]
+        if not ideal:
+            names.append("Fa")
+            if loop.acceleration == "difference":
+                names += [f"Lh{j}" for j in range(1, d + 3)]
+        depth = 0  # of the command history
+        if ideal:  # the sensor reads the commands: the force is the command held
+            depth = 1 if loop.acceleration == "true" else d + 2
+        if not model:
+            depth = max(depth, 1 if loop.f0_timing == "last" else d + 2)
+        names += [f"u{j}" for j in range(1, depth + 1)]
+        if loop.filter_hz is not None:
+            names += ["za0", "za1"] + (["zf0", "zf1"] if loop.f0_filter else [])
+        self.n_rising = self.n_falling = 0
+        if model:
+            names.append("Fm")
+            if loop.f0_timing == "aligned":
+                self.n_rising, self.n_falling = d + 2, d + 1
+                names += [f"ur{j}" for j in range(1, d + 3)] + [f"uf{j}" for j in range(1, d + 2)]
+        self.names = names
+        self.index = {k: i for i, k in enumerate(names)}
+        self.n_lengths = d + 2 if "Lh1" in self.index else 0
+        self.n_commands = depth
 
 
 def _lag_interval(F0: float, u: float, tau: float | None, dt: float):
@@ -274,26 +303,45 @@ def _filt(coef, z0, z1, x):
     return y, b[1] * x + z1 - a[1] * y, b[2] * x - a[2] * y
 
 
-def _step(loop: SampledLoop, lay: _Layout, s: np.ndarray, lam: np.ndarray, plant: tuple, fa_coef, ff_coef) -> np.ndarray:
-    """One sample of the loop from states ``s`` (state first, any trailing shape); ``lam`` and
-    ``plant`` broadcast over the first trailing axis (the mode)."""
+def _step(loop: SampledLoop, lay: _Layout, s: np.ndarray, lam: np.ndarray, plant: tuple | None, fa_coef,
+          ff_coef) -> np.ndarray:
+    """One sample of the loop from states ``s`` (state first, any trailing shape); ``lam``
+    broadcasts over the first trailing axis (the mode).
+
+    Forces are held in the plant's acceleration units (lam times the controller's, a change of
+    state basis that leaves the spectrum as it is), so the plant does not depend on lam; the
+    sums are ordered as in the error loops of docs/robustness.md, so the ideal loops' matrices
+    are those entries exactly.
+    """
     I = lay.index
     dt = 1.0 / loop.rate_hz
     d = loop.delay
-    hist = [s[I["L"]]] + [s[I[f"Lh{j}"]] for j in range(1, lay.n + 1)]  # L_k, L_{k-1}, ...
-    y0, y1, y2 = hist[d], hist[d + 1], hist[d + 2]
-    if loop.acceleration == "true":  # L'' under the force acting at t_k (the command itself if ideal)
-        acc = lam * (s[I["u1"]] if loop.plant_hz is None else s[I["Fa"]])
-        ld = s[I["Ld"]]
+    if loop.plant_hz is None:  # the force is the command held: lengths and rates follow from the commands
+        def cmd(j):
+            return s[I[f"u{j}"]]
+
+        y0, ld_at = s[I["L"]], s[I["Ld"]]
+        for j in range(1, d + 1):  # back to the sample the delayed sensor reads
+            ld_at = ld_at - dt * cmd(j)
+            y0 = y0 - dt * ld_at - 0.5 * dt * dt * cmd(j)
+        if loop.acceleration == "true":
+            acc, ld = cmd(1), s[I["Ld"]]
+        else:  # the second difference and rate estimate of a held-force double integrator, exactly
+            acc = 0.5 * (cmd(d + 1) + cmd(d + 2))
+            ld = ld_at - (cmd(d + 1) - cmd(d + 2)) * dt / 4
     else:
-        acc = (y0 - 2 * y1 + y2) / dt**2
-        ld = (y0 - y1) / dt + 0.5 * dt * acc
-    za0, za1, zf0, zf1 = s[I["za0"]], s[I["za1"]], s[I["zf0"]], s[I["zf1"]]
+        hist = [s[I["L"]]] + [s[I[f"Lh{j}"]] for j in range(1, lay.n_lengths + 1)]  # L_k, L_{k-1}, ...
+        if loop.acceleration == "true":
+            y0, acc, ld = hist[0], s[I["Fa"]], s[I["Ld"]]
+        else:
+            y0, y1, y2 = hist[d], hist[d + 1], hist[d + 2]
+            acc = (y0 - 2 * y1 + y2) / dt**2
+            ld = (y0 - y1) / dt + 0.5 * dt * acc
     af = acc
     if fa_coef is not None:
-        af, za0, za1 = _filt(fa_coef, za0, za1, acc)
+        af, za0, za1 = _filt(fa_coef, s[I["za0"]], s[I["za1"]], acc)
     g = loop.gains
-    nu = -g.kp * y0 - g.kd * ld
+    nu = -(lam * g.kp) * y0 - (lam * g.kd) * ld
     tau_m = None if loop.model_hz is None else 1.0 / (2 * math.pi * loop.model_hz)
     if loop.model_hz is not None:
         if loop.f0_timing == "last":
@@ -304,47 +352,46 @@ def _step(loop: SampledLoop, lay: _Layout, s: np.ndarray, lam: np.ndarray, plant
     else:
         F0 = s[I["u1"]] if loop.f0_timing == "last" else 0.5 * (s[I[f"u{1 + d}"]] + s[I[f"u{2 + d}"]])
     if ff_coef is not None:
-        F0, zf0, zf1 = _filt(ff_coef, zf0, zf1, F0)
-    u = F0 + nu - af
-    rising, falling, end = _lag_interval(s[I["Fm"]], u, tau_m, dt)
-    Ad, Bd = plant
-    x = np.einsum("jab,bj...->aj...", Ad, s[[I["L"], I["Ld"], I["Fa"]]]) + np.moveaxis(Bd, -1, 0)[..., None] * u
+        F0, zf0, zf1 = _filt(ff_coef, s[I["zf0"]], s[I["zf1"]], F0)
+    u = (F0 - lam * af) + nu
     out = np.zeros(s.shape)
-    out[I["L"]], out[I["Ld"]], out[I["Fa"]] = x
-    for j in range(1, lay.n + 1):
-        out[I[f"Lh{j}"]] = hist[j - 1]
-    # States a configuration does not use are zeroed, so they add eigenvalues 0, not 1.
+    if plant is None:
+        out[I["L"]] = s[I["L"]] + dt * s[I["Ld"]] + 0.5 * dt * dt * u
+        out[I["Ld"]] = s[I["Ld"]] + dt * u
+    else:
+        Ad, Bd = plant
+        x = np.einsum("ab,b...->a...", Ad, s[[I["L"], I["Ld"], I["Fa"]]]) + Bd[:, None, None] * u
+        out[I["L"]], out[I["Ld"]], out[I["Fa"]] = x
+        for j in range(1, lay.n_lengths + 1):
+            out[I[f"Lh{j}"]] = hist[j - 1]
     if fa_coef is not None:
         out[I["za0"]], out[I["za1"]] = za0, za1
     if ff_coef is not None:
         out[I["zf0"]], out[I["zf1"]] = zf0, zf1
     if loop.model_hz is not None:
-        out[I["Fm"]] = end
-    if loop.plant_hz is None:
-        out[I["Fa"]] = 0.0  # the force is the command itself
-    for key, new in (("ur", rising), ("uf", falling), ("u", u)):
-        for j in range(lay.n, 1, -1):
+        rising, falling, out[I["Fm"]] = _lag_interval(s[I["Fm"]], u, tau_m, dt)
+    for key, depth, new in (("u", lay.n_commands, u), ("ur", lay.n_rising, rising if lay.n_rising else None),
+                            ("uf", lay.n_falling, falling if lay.n_falling else None)):
+        for j in range(depth, 1, -1):
             out[I[f"{key}{j}"]] = s[I[f"{key}{j - 1}"]]
-        out[I[f"{key}1"]] = new
+        if depth:
+            out[I[f"{key}1"]] = new
     return out
 
 
-def _plant(loop: SampledLoop, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation of L'' = lam F_a, F_a' = (u - F_a) / tau_p per
-    eigenvalue of ``lam`` (N,): (Ad (N, 3, 3), Bd (N, 3))."""
-    dt = 1.0 / loop.rate_hz
-    if loop.plant_hz is None:  # F_a = u: a double integrator, F_a state unused (kept at u)
-        Ad = np.zeros((lam.size, 3, 3))
-        Ad[:, 0, 0], Ad[:, 0, 1], Ad[:, 1, 1] = 1.0, dt, 1.0
-        Bd = np.stack([0.5 * dt * dt * lam, dt * lam, np.ones_like(lam)], axis=-1)
-        return Ad, Bd
+def _plant(loop: SampledLoop) -> tuple[np.ndarray, np.ndarray] | None:
+    """Exact zero-order-hold discretisation of L'' = F_a, F_a' = (u - F_a) / tau_p (forces in
+    the plant's acceleration units): (Ad (3, 3), Bd (3,)) on the state (L, L_dot, F_a); None for
+    an ideal force generator (F_a = u: a double integrator, written out in :func:`_step`)."""
+    if loop.plant_hz is None:
+        return None
     from scipy.linalg import expm
 
     a = 2 * math.pi * loop.plant_hz
-    A = np.zeros((lam.size, 4, 4))
-    A[:, 0, 1], A[:, 1, 2], A[:, 2, 2], A[:, 2, 3] = 1.0, lam, -a, a
-    E = expm(A * dt)
-    return E[:, :3, :3], E[:, :3, 3]
+    A = np.zeros((4, 4))
+    A[0, 1], A[1, 2], A[2, 2], A[2, 3] = 1.0, 1.0, -a, a
+    E = expm(A * (1.0 / loop.rate_hz))
+    return E[:3, :3], E[:3, 3]
 
 
 def loop_radius(lam: np.ndarray, scheme: str, gains: LoopGains = LoopGains(), dt: float = 1e-3) -> np.ndarray:
@@ -548,6 +595,49 @@ class MarginMap(NamedTuple):
     k_bounds: dict
     lambda_intervals: dict
 
+    @classmethod
+    def concatenate(cls, parts: list["MarginMap"]) -> "MarginMap":
+        """The maps of consecutive pose sets (one G_n) as one map."""
+        first = parts[0]
+
+        def cat(get):
+            return np.concatenate([get(p) for p in parts])
+
+        return cls(first.nominal, cat(lambda p: p.eigenvalues), {s: cat(lambda p: p.rho[s]) for s in first.rho},
+                   {s: cat(lambda p: p.rho_loop[s]) for s in first.rho_loop},
+                   {k: (cat(lambda p: p.k_bounds[k][0]), cat(lambda p: p.k_bounds[k][1])) for k in first.k_bounds},
+                   first.lambda_intervals)
+
+    def scatter(self, rows: np.ndarray, n: int) -> "MarginMap":
+        """This map's poses placed at ``rows`` of an ``n``-pose set, NaN at the others."""
+        def full(a):
+            out = np.full((n,) + a.shape[1:], np.nan)
+            out[rows] = a
+            return out
+
+        return self._replace(eigenvalues=full(self.eigenvalues), rho={s: full(a) for s, a in self.rho.items()},
+                             rho_loop={s: full(a) for s, a in self.rho_loop.items()},
+                             k_bounds={k: (full(lo), full(hi)) for k, (lo, hi) in self.k_bounds.items()})
+
+    def at(self, i: int) -> dict:
+        """The four spectral radii at pose ``i`` (JSON keys ``rho_true`` ... ``rho_loop_sync``)."""
+        return {**{f"rho_{s}": float(self.rho[s][i]) for s in SCHEMES},
+                **{f"rho_loop_{s}": float(self.rho_loop[s][i]) for s in SCHEMES}}
+
+    def summary(self) -> dict:
+        """Median and max of each radius over the finite values (NaN without any); the k
+        interval stable at every pose (max of the lower ends, min of the upper ends)."""
+        out = {}
+        for s in SCHEMES:
+            for kind, values in (("rho", self.rho[s]), ("rho_loop", self.rho_loop[s])):
+                finite = values[np.isfinite(values)]
+                out[f"{kind}_{s}_median"], out[f"{kind}_{s}_max"] = ((float(np.median(finite)), float(finite.max()))
+                                                                    if finite.size else (math.nan, math.nan))
+            for k in (s, f"loop_{s}"):
+                out[f"k_lower_{k}"] = float(np.nanmax(self.k_bounds[k][0]))
+                out[f"k_upper_{k}"] = float(np.nanmin(self.k_bounds[k][1]))
+        return out
+
 
 def margin_map(hexapod: HexapodModel, workspace: Workspace, nominal: NominalG = NominalG("setpoint", "platform"),
                gains: LoopGains = LoopGains(), dt: float = 1e-3, mp: MassProperties | None = None) -> MarginMap:
@@ -712,7 +802,7 @@ def _growth(d: np.ndarray, window: int = 20) -> float:
 def simulate_margins(hexapod: HexapodModel, ks, scheme: str, scenario: str | Scenario = "paper-setpoint",
                      duration: float = 0.6, workers: int | None = None, executor=None) -> list[MarginRun]:
     """Run the scenario at each mass scale of ``ks`` with and without the reference pulse (see
-    the module docstring), all runs at once on the study engine (:func:`hexkit.studies.sweeps.map_scenarios`),
+    the module docstring), all runs at once on the sweep engine (:func:`hexkit.studies.sweeps.map_scenarios`),
     and classify each loop as converged or diverged.
 
     Raises:
@@ -893,59 +983,25 @@ class MarginVerification:
         return {"scenario": SCENARIO, "duration_s": self.duration, "bisect_tol": self.bisect_tol,
                 "boundaries": self.rows()}
 
-    def format_table(self) -> str:
-        head = (f"{'scheme':<7}{'side':<7}{'pred. inner k':>14}{'sim/inner-1':>12}{'pred. loop k':>14}"
-                f"{'sim/loop-1':>12}{'simulated k':>13}{'confirmed':>11}")
-        lines = [head + "   [k: -]", "-" * len(head)]
-        for o in self.rows():
-            inner = "none (0)" if o["predicted_inner_k"] <= 0 else f"{o['predicted_inner_k']:.4f}"
-            rel_inner = "-" if o["relative_difference_inner"] is None else f"{o['relative_difference_inner']:+.2%}"
-            lines.append(f"{o['scheme']:<7}{o['side']:<7}{inner:>14}{rel_inner:>12}{o['predicted_loop_k']:>14.4f}"
-                         f"{o['relative_difference_loop']:>+12.2%}{o['simulated_k']:>13.4f}{str(o['confirmed']):>11}")
-        return "\n".join(lines)
 
 
-def format_run(r) -> str:
-    """One line per simulated run (a :class:`MarginRun`), for progress."""
-    state = "converged" if r.converged else "DIVERGED"
-    g = "inf" if not math.isfinite(r.growth_per_sample) else f"{r.growth_per_sample:.5f}"
-    return f"  {r.scheme:<5} k = {r.k:<8.5g} growth per sample {g:>8} (predicted {r.predicted_rho:.5f})  {state}"
-
-
-def describe(duration: float) -> str:
-    """The line that introduces the runs of a verification."""
-    return (f"margin verification: scenario {SCENARIO} (circle, set-point G_n, platform-only M_s, friction), "
-            f"{duration:g} s runs, pulse response growth per sample")
-
-
-def check_requested(verify_margin: bool, **options) -> None:
-    """The ``--verify-*`` options (name -> value, None when not given) apply only with
-    ``--verify-margin``.
-
-    Raises:
-        ParameterError: one given without it.
-    """
-    given = [option for option, value in options.items() if value is not None]
-    if given and not verify_margin:
-        raise ParameterError(given[0], "only applies together with --verify-margin")
-
-
-def verify_options(scheme: str = "both", side: str = "both", bisect_tol: float | None = None,
-                   duration: float | None = None) -> dict:
-    """The checked options of :func:`verify_margins` (defaults: both schemes and sides, tolerance
-    0.01, 0.6 s runs), to validate them before any work.
+def verification_plan(scheme: str = "both", side: str = "both", bisect_tol: float | None = None,
+                      duration: float | None = None, names: tuple = ("scheme", "side", "bisect_tol", "duration")) -> dict:
+    """The checked arguments of :func:`verify_margins` (defaults: both schemes and sides, tolerance
+    0.01, 0.6 s runs), to validate them before any work; ``names`` are the four arguments' names
+    in the errors (a command line passes its options').
 
     Raises:
         UnknownOptionError: an unknown scheme or side. ParameterError: a bad tolerance or duration.
     """
     chosen = []
-    for given, valid, what in ((scheme, SCHEMES, "--verify-scheme"), (side, SIDES, "--verify-side")):
+    for given, valid, what in ((scheme, SCHEMES, names[0]), (side, SIDES, names[1])):
         if given != "both" and given not in valid:
             raise UnknownOptionError(what, given, tuple(valid) + ("both",))
         chosen.append(tuple(valid) if given == "both" else (given,))
-    bisect_tol = number(0.01 if bisect_tol is None else bisect_tol, "--verify-tol", minimum=0, maximum=0.5,
+    bisect_tol = number(0.01 if bisect_tol is None else bisect_tol, names[2], minimum=0, maximum=0.5,
                         inclusive_max=False)
-    duration = number(0.6 if duration is None else duration, "--verify-duration", minimum=0, maximum=10, unit="s")
+    duration = number(0.6 if duration is None else duration, names[3], minimum=0, maximum=10, unit="s")
     return {"schemes": chosen[0], "sides": chosen[1], "bisect_tol": bisect_tol, "duration": duration}
 
 
@@ -962,12 +1018,10 @@ def verify_margins(hexapod=None, scheme: str = "both", side: str = "both", bisec
         progress: Called with each :class:`MarginRun` as it finishes.
 
     Raises:
-        UnknownOptionError, ParameterError: as :func:`verify_options`.
+        UnknownOptionError, ParameterError: as :func:`verification_plan`.
     """
-    o = verify_options(scheme, side, bisect_tol, duration)
+    o = verification_plan(scheme, side, bisect_tol, duration)
     if hexapod is None:
-        from ..model.loader import load
-
         hexapod = load()
     checks = tuple(check_boundary(hexapod, sc, sd, 0.05, o["bisect_tol"], duration=o["duration"], progress=progress)
                    for sc in o["schemes"] for sd in o["sides"])
