@@ -55,9 +55,9 @@ from .loop_parts import (
     virtual_control,
     work,
 )
-from .packed import _unpack, effectiveness_of
-from .reduced import _reduced_mass
-from .tree import _quaternion_xyzw, _rotation, _solve_pivot, fk_newton, njit, spd_solve
+from .packed import effectiveness_of, unpack
+from .reduced import reduced_mass
+from .tree import fk_newton, njit, quaternion_xyzw, rotation, solve_pivot, spd_solve
 
 __all__ = ["run_loop"]
 
@@ -107,7 +107,7 @@ def _pose_state(position, R, xp):
     """xp (13,) at rest at the pose (position, R)."""
     for a in range(3):
         xp[a] = position[a]
-    _quaternion_xyzw(R, xp, 3)
+    quaternion_xyzw(R, xp, 3)
     xp[7:] = 0.0
 
 
@@ -136,10 +136,10 @@ def _indi(ci, cf, N, Wn, W, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
         if ci[CI.g_model] == _GM.FULL:
             if not reuse:
                 place(N, Wn)
-            _reduced_mass(N.parent, N.jtype, N.axis, N.iv, N.mass, N.lever, N.inertia, Rm, pm, T, Wn.Jc, nM)
+            reduced_mass(N.parent, N.jtype, N.axis, N.iv, N.mass, N.lever, N.inertia, Rm, pm, T, Wn.Jc, nM)
         else:
             R = np.empty((3, 3))
-            _rotation(xp, R)
+            rotation(xp, R)
             platform_mass(ctrl.mass_properties, R, nM)
         G = np.empty((6, 6))
         if not effectiveness_of(T, nM, N.act_v, G):
@@ -200,7 +200,7 @@ def _ndi(ci, cf, N, Wn, ctrl, stroke, info, i, ref, yL, mLd, Fn, Gs):
     Ht = np.empty((6, 6))
     for r in range(6):
         Ht[r] = Wn.T[N.act_v[r]]
-    if not _solve_pivot(Ht, mLd, xp[7:]):  # the twist from H^-T L_dot
+    if not solve_pivot(Ht, mLd, xp[7:]):  # the twist from H^-T L_dot
         return _S.H_SINGULAR
     if not derivative(N, Wn, xp, np.zeros(6), np.empty(13)):
         return _S.NOMINAL_MASS_MATRIX
@@ -213,7 +213,7 @@ def _ndi(ci, cf, N, Wn, ctrl, stroke, info, i, ref, yL, mLd, Fn, Gs):
         rhs[r] = nu[r] - Wn.ddq[N.act_v[r]]
         for s in range(6):
             Gs[r, s] = 0.5 * (G[r, s] + G[s, r])
-    return _S.OK if _solve_pivot(Gs, rhs, Fn) else _S.G_SINGULAR
+    return _S.OK if solve_pivot(Gs, rhs, Fn) else _S.G_SINGULAR
 
 
 @njit(cache=True)
@@ -241,7 +241,7 @@ def _pid(ci, cf, N, Wn, ctrl, t, i, ref, yL, mLd, Fn, Gs):
         for s in range(6):
             Gs[r, s] = 0.5 * (G[r, s] + G[s, r])
     dF = np.empty(6)
-    if not _solve_pivot(Gs, rhs, dF):
+    if not solve_pivot(Gs, rhs, dF):
         return _S.G_SINGULAR
     for k in range(6):
         Fn[k] = Fn[k] + dF[k]
@@ -316,7 +316,7 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
         info: (3,) leg index, value and iterations of a failure.
         t0_index: sample index k of the first row.
     """
-    P, N = _unpack(p_ints, p_floats), _unpack(n_ints, n_floats)
+    P, N = unpack(p_ints, p_floats), unpack(n_ints, n_floats)
     W, Wn = work(P), work(N)
     stroke, f_lim, v_lim = limits
     log_L, log_Ld, log_F, log_x, log_res, log_Fcmd = logs

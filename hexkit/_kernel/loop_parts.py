@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .layout import CF, Feedforward, int_codes
-from .reduced import _placements, closure_gap, reduced_derivative, reduced_rk4
+from .reduced import closure_gap, placements, reduced_derivative, reduced_rk4
 from .tree import njit, tree_map
 
 _FF = int_codes(Feedforward)
@@ -95,7 +95,7 @@ def tree(P, W, x):
 @njit(cache=True)
 def place(P, W):
     """The joint placements of the tree configuration in W (after :func:`tree`) into W."""
-    _placements(W.q, P.parent, P.jtype, P.axis, P.Rp, P.pp, P.iq, W.Rm, W.pm)
+    placements(W.q, P.parent, P.jtype, P.axis, P.Rp, P.pp, P.iq, W.Rm, W.pm)
 
 
 @njit(cache=True)

@@ -1,14 +1,14 @@
 """The packed interface of the plant kernel (:mod:`hexkit._kernel.reduced`): the open tree read from a
 Pinocchio model (:class:`JointTable`), the whole model as two flat arrays (:func:`pack`,
-unpacked in compiled code by :func:`_unpack`), and :func:`packed_eval`, the one compiled call
+unpacked in compiled code by :func:`unpack`), and :func:`packed_eval`, the one compiled call
 behind :class:`hexkit.model.dynamics.ReducedDynamics`.
 
 The kernels of :mod:`hexkit._kernel.reduced` take about 45 arguments; numba's dispatcher costs about
 0.3 us per argument, more than the arithmetic, hence two arrays. Their fields are declared once
 (:data:`PACKED_INTS`, :data:`PACKED_FLOATS`, :class:`hexkit._kernel.layout.Layout`): :func:`pack`
-writes every field at the offset the declaration gives, :func:`_unpack` reads it back by name
+writes every field at the offset the declaration gives, :func:`unpack` reads it back by name
 into a :class:`PackedModel` (``P.act_v``), so a new field is one line in a declaration, one in
-:class:`PackedModel` and its read in :func:`_unpack`.
+:class:`PackedModel` and its read in :func:`unpack`.
 """
 
 from __future__ import annotations
@@ -19,11 +19,11 @@ import numpy as np
 
 from ..errors import ModelError
 from .layout import Layout
-from .reduced import JOINT_CODES, _placements, closure_gap, reduced_derivative, reduced_rk4
+from .reduced import JOINT_CODES, closure_gap, placements, reduced_derivative, reduced_rk4
 from .tree import cholesky, njit, tree_map
 
-__all__ = ["PACKED_FLOATS", "PACKED_INTS", "JointTable", "PackedModel", "effectiveness_of", "pack", "packed_eval",
-           "same_geometry"]
+__all__ = ["JointTable", "PACKED_FLOATS", "PACKED_INTS", "PackedModel", "effectiveness_of", "pack", "packed_eval",
+           "same_geometry", "unpack"]
 
 
 class JointTable:
@@ -108,7 +108,7 @@ _HEAD = PACKED_INTS.index
 
 
 class PackedModel(NamedTuple):
-    """A packed model as the kernels read it (:func:`_unpack`: views into the two arrays).
+    """A packed model as the kernels read it (:func:`unpack`: views into the two arrays).
 
     Attributes: the kernel layout of :meth:`hexkit.model.loader.HexapodModel` (upper, lower
     (6, 3), leg_frames (6, 3, 3), ff_rot (3, 3), ff_trans (3,), ff_q, ff_v, the leg joints'
@@ -172,7 +172,7 @@ def same_geometry(a: tuple, b: tuple) -> bool:
     """Whether two packed models (ints, floats) have the same tree and geometry (joints,
     placements, axes, legs, closures, gravity) and differ at most in inertias and friction: the
     velocity map and joint placements of one then serve the other."""
-    A, B = _unpack(*a), _unpack(*b)
+    A, B = unpack(*a), unpack(*b)
     return all(np.array_equal(getattr(A, n), getattr(B, n)) for n in PackedModel._fields
                if n not in _INERTIA_AND_FRICTION)
 
@@ -200,7 +200,7 @@ def _floats(floats, field, dims):
 
 
 @njit(cache=True)
-def _unpack(ints, floats):
+def unpack(ints, floats):
     """The :class:`PackedModel` of a packed model (views, no copies)."""
     nj, nc = ints[_HEAD.nj], ints[_HEAD.nc]
     d = (1, nj, nc, ints[_HEAD.nf])  # (1, *PACKED_INTS.dims)
@@ -266,7 +266,7 @@ def packed_eval(ints, floats, x, F0, Fm, F1, dt, mode, out, T_out, M_out, ddq_ou
     configuration is then left in q). Returns 0, 1 (T^T M T not positive definite) or 2
     (non-finite state)."""
     (upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v,
-     friction, parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity, cj1, cp1, cj2, cp2) = _unpack(ints, floats)
+     friction, parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity, cj1, cp1, cj2, cp2) = unpack(ints, floats)
     nj = parent.shape[0]
     nv = T_out.shape[0]
     cb = np.empty(nv)
@@ -294,6 +294,6 @@ def packed_eval(ints, floats, x, F0, Fm, F1, dt, mode, out, T_out, M_out, ddq_ou
         Tq = np.empty((nv, 6))
         tree_map(out, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v,
                  q, Tq, cb, False)
-        _placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm)
+        placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm)
         aux[36] = closure_gap(parent, Rm, pm, cj1, cp1, cj2, cp2)
     return code

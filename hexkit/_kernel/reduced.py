@@ -29,9 +29,9 @@ import math
 
 import numpy as np
 
-from .tree import _rotation, joint_forces, njit, spd_solve, tree_map
+from .tree import joint_forces, njit, rotation, spd_solve, tree_map
 
-__all__ = ["JOINT_CODES", "closure_gap", "reduced_derivative", "reduced_rk4"]
+__all__ = ["JOINT_CODES", "closure_gap", "placements", "reduced_derivative", "reduced_mass", "reduced_rk4"]
 
 # Joint type codes of the kernel's joint table.
 JOINT_CODES = {"revolute": 0, "prismatic": 1, "freeflyer": 2}
@@ -61,7 +61,7 @@ def _inertia_times(m, cx, cy, cz, Ic, lx, ly, lz, wx, wy, wz):
 
 
 @njit(cache=True)
-def _placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm):
+def placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm):
     """Pose of each joint frame relative to its parent's, Rm (nj, 3, 3) and pm (nj, 3)."""
     Rj = np.empty((3, 3))
     tmp = np.empty(3)
@@ -81,7 +81,7 @@ def _placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm):
             xq = np.zeros(13)
             for a in range(4):
                 xq[3 + a] = q[i + 3 + a]
-            _rotation(xq, Rj)
+            rotation(xq, Rj)
             for a in range(3):
                 tmp[a] = q[i + a]
         for a in range(3):
@@ -96,10 +96,10 @@ def _placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm):
 
 
 @njit(cache=True)
-def _reduced_mass(parent, jtype, axis, iv, mass, lever, inertia, Rm, pm, T, Jc, Mred):
+def reduced_mass(parent, jtype, axis, iv, mass, lever, inertia, Rm, pm, T, Jc, Mred):
     """The reduced mass matrix T^T M_tree T (6, 6) into ``Mred``: the sum over bodies of
     J_b^T I_b J_b, J_b (the columns of ``Jc``) the body's spatial velocity per unit platform
-    twist, from the joint placements Rm, pm of :func:`_placements` and the velocity map T."""
+    twist, from the joint placements Rm, pm of :func:`placements` and the velocity map T."""
     nj = parent.shape[0]
     for i in range(6):
         for j in range(6):
@@ -163,12 +163,12 @@ def _reduced_solve(x, forces, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, 
         for j in range(6):
             s += T[r, j] * x[7 + j]
         v[r] = s
-    _placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm)
+    placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm)
     tau = np.empty(nv)
     joint_forces(v, forces, act_v, gimbal_v, friction, tau)
     b = np.empty(nv)
     _rnea_fast(parent, jtype, axis, iv, mass, lever, inertia, Rm, pm, v, cb, gravity, V, A, F, b)
-    _reduced_mass(parent, jtype, axis, iv, mass, lever, inertia, Rm, pm, T, Jc, Mred)
+    reduced_mass(parent, jtype, axis, iv, mass, lever, inertia, Rm, pm, T, Jc, Mred)
     rhs = np.empty(6)
     for j in range(6):
         s = 0.0
@@ -313,7 +313,7 @@ def reduced_derivative(x, forces, upper, lower, leg_frames, ff_rot, ff_trans, ff
 def closure_gap(parent, Rm, pm, c_j1, c_p1, c_j2, c_p2):
     """Largest distance [m] between the two points of each closure (joint ids c_j1 / c_j2 and
     points c_p1 / c_p2 in those joint frames), from the relative placements Rm, pm of the last
-    :func:`_placements` (world placements composed along the tree)."""
+    :func:`placements` (world placements composed along the tree)."""
     nj = parent.shape[0]
     Rw = np.empty((nj, 3, 3))
     pw = np.empty((nj, 3))

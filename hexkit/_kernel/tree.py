@@ -28,11 +28,12 @@ except ImportError:  # pragma: no cover - numba is a declared dependency
             return args[0]
         return lambda f: f
 
-__all__ = ["cholesky", "joint_forces", "platform_rates", "pose_defect", "spd_solve", "tree_map", "tree_state"]
+__all__ = ["cholesky", "joint_forces", "platform_rates", "pose_defect", "quaternion_xyzw", "rotation",
+           "solve_pivot", "spd_solve", "tree_map", "tree_state"]
 
 
 @njit(cache=True)
-def _rotation(x, R):
+def rotation(x, R):
     """R (3, 3) from the (not necessarily normalised) xyzw quaternion x[3:7]; returns the norm."""
     qx, qy, qz, qw = x[3], x[4], x[5], x[6]
     n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
@@ -50,7 +51,7 @@ def _rotation(x, R):
 
 
 @njit(cache=True)
-def _quaternion_xyzw(R, out, o):
+def quaternion_xyzw(R, out, o):
     """Unit quaternion (xyzw) of rotation matrix R into out[o:o+4] (Shepperd's method)."""
     tr = R[0, 0] + R[1, 1] + R[2, 2]
     if tr > 0.0:
@@ -76,7 +77,7 @@ def tree_map(x, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2
     accelerations at zero platform acceleration; left zero otherwise). The single implementation of the analytic IK of Eq. (2) and its first
     two derivatives for the tree (:func:`tree_state` is v = T x_dot of it)."""
     R = np.empty((3, 3))
-    _rotation(x, R)
+    rotation(x, R)
     vx, vy, vz = x[7], x[8], x[9]
     wx, wy, wz = x[10], x[11], x[12]
     T[:, :] = 0.0
@@ -89,7 +90,7 @@ def tree_map(x, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2
             Rl[i, j] = ff_rot[0, i] * R[0, j] + ff_rot[1, i] * R[1, j] + ff_rot[2, i] * R[2, j]
             T[ff_v + i, j] = R[j, i]  # local linear velocity R^T v
             T[ff_v + 3 + i, 3 + j] = R[j, i]  # local angular velocity R^T w
-    _quaternion_xyzw(Rl, q, ff_q + 3)
+    quaternion_xyzw(Rl, q, ff_q + 3)
     vl0 = R[0, 0] * vx + R[1, 0] * vy + R[2, 0] * vz
     vl1 = R[0, 1] * vx + R[1, 1] * vy + R[2, 1] * vz
     vl2 = R[0, 2] * vx + R[1, 2] * vy + R[2, 2] * vz
@@ -210,7 +211,7 @@ def platform_rates(x, ddq, ff_v, out):
     acceleration of the origin in the base frame is R (dv + w x v).
     """
     R = np.empty((3, 3))
-    _rotation(x, R)
+    rotation(x, R)
     vx, vy, vz = x[7], x[8], x[9]
     wx, wy, wz = x[10], x[11], x[12]
     vl = np.empty(3)
@@ -279,7 +280,7 @@ def spd_solve(A, b, out):
 
 
 @njit(cache=True)
-def _solve_pivot(A, b, out):
+def solve_pivot(A, b, out):
     """Solve A x = b (n, n) by Gaussian elimination with partial pivoting into ``out``; False if
     A is numerically singular (a pivot below 1e-14 of the largest entry)."""
     n = A.shape[0]
@@ -341,7 +342,7 @@ def fk_newton(target, c, R, upper, lower, tol, max_iterations):
             return 0, residual, it
         if it == max_iterations:
             break
-        if not _solve_pivot(Ht, err, dx):
+        if not solve_pivot(Ht, err, dx):
             return 1, residual, it
         for i in range(3):
             c[i] += dx[i]

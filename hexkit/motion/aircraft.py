@@ -18,12 +18,12 @@ import numpy as np
 
 from ..errors import HexkitError, UnknownOptionError
 
-__all__ = ["AircraftMotion", "COLUMNS", "CueInputError", "FRAMES"]
+__all__ = ["AircraftMotion", "COLUMNS", "CueInputError", "FLIP", "FRAMES"]
 
 COLUMNS = ("t", "fx", "fy", "fz", "p", "q", "r")
 FRAMES = ("z-down", "z-up")
 # z-down (x forward, y right, z down) <-> z-up (x forward, y left, z up): y and z change sign.
-_FLIP = np.array([1.0, -1.0, -1.0])
+FLIP = np.array([1.0, -1.0, -1.0])
 
 
 class CueInputError(HexkitError, ValueError):
@@ -114,4 +114,4 @@ class AircraftMotion(NamedTuple):
         """(specific force, rate) in the z-down aircraft convention."""
         if self.frame == "z-down":
             return self.specific_force, self.rate
-        return self.specific_force * _FLIP, self.rate * _FLIP
+        return self.specific_force * FLIP, self.rate * FLIP

@@ -45,7 +45,7 @@ from ..errors import ParameterError, StrokeError
 from ..model.batch import batch_kinematics
 from ..model.rotations import euler_to_rotation
 from ..validate import finite_array, number
-from .aircraft import _FLIP, AircraftMotion
+from .aircraft import FLIP, AircraftMotion
 from .trajectories import PoseSeries
 
 __all__ = [
@@ -256,9 +256,9 @@ def washout(motion: AircraftMotion, hexapod, params: WashoutParams = WashoutPara
         tilt[k] = tilt[k - 1] + clipped
     angles[:, :2] += tilt
     # z-down -> z-up: y, z, pitch and yaw change sign.
-    head_up = head * _FLIP
-    ang_up = angles * _FLIP
-    tilt_up = tilt * _FLIP[:2]
+    head_up = head * FLIP
+    ang_up = angles * FLIP
+    tilt_up = tilt * FLIP[:2]
     r_head = np.asarray(p.head_position)
     R = euler_to_rotation(ang_up[:, 0], ang_up[:, 1], ang_up[:, 2])
     origin = head_up - (R @ r_head - r_head)  # head offset = origin offset + (R - I) r_head
@@ -317,7 +317,7 @@ def head_cues(t, position, rotation, params: WashoutParams = WashoutParams(), ve
     f_world = a_head + np.array([0.0, 0.0, params.gravity])  # minus gravity (0, 0, -g), z-up
     f_body = np.einsum("nji,nj->ni", R, f_world)
     w_body = np.einsum("nji,nj->ni", R, omega)
-    return HeadCues(t, f_body * _FLIP, w_body * _FLIP)
+    return HeadCues(t, f_body * FLIP, w_body * FLIP)
 
 
 def head_cues_from_result(result, params: WashoutParams = WashoutParams()) -> HeadCues:

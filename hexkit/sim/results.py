@@ -14,9 +14,9 @@ from ..errors import HexkitError
 from ..io import save_npz
 from ..model.state import parts
 
-__all__ = ["LOG_SHAPES", "SimResult", "log_state", "new_log", "saturation_notes"]
+__all__ = ["ARRAYS", "LOG_SHAPES", "SimResult", "log_state", "new_log", "saturation_notes"]
 
-_ARRAYS = ("t", "L", "Ldot", "L_ref", "Ldot_ref", "F", "platform_position", "platform_quat_xyzw",
+ARRAYS = ("t", "L", "Ldot", "L_ref", "Ldot_ref", "F", "platform_position", "platform_quat_xyzw",
            "platform_velocity", "platform_omega", "closure_residual")
 
 
@@ -110,7 +110,7 @@ class SimResult:
                 raise HexkitError(f"extra array {name!r} must be named like an identifier and have one row per "
                                   f"sample ({self.steps}), got shape {arr.shape}")
             extra[f"extra_{name}"] = arr
-        return save_npz(path, **{k: getattr(self, k) for k in _ARRAYS}, **extra, meta=json.dumps(meta))
+        return save_npz(path, **{k: getattr(self, k) for k in ARRAYS}, **extra, meta=json.dumps(meta))
 
     @classmethod
     def load(cls, path: str | Path) -> "SimResult":
@@ -123,7 +123,7 @@ class SimResult:
 
         try:
             with np.load(path, allow_pickle=False) as z:
-                arrays = {k: z[k] for k in _ARRAYS}
+                arrays = {k: z[k] for k in ARRAYS}
                 F_cmd = z["F_cmd"] if "F_cmd" in z.files else None
                 extras = {k[len("extra_"):]: z[k] for k in z.files if k.startswith("extra_")}
                 meta = json.loads(str(z["meta"]))

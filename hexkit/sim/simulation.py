@@ -53,7 +53,7 @@ from ..model.params import FrictionParams
 from ..motion.trajectories import Trajectory, leg_reference, platform_reference, sample_leg_reference
 from ..validate import check_steps, finite_array, limited, number
 from .engine import ENGINES, CompiledLoop, unsupported
-from .results import _ARRAYS, SimResult, log_state, new_log
+from .results import ARRAYS, SimResult, log_state, new_log
 
 __all__ = ["Sample", "Simulation"]
 
@@ -388,7 +388,7 @@ class Simulation:
                       "velocity_limited_samples": self.n_velocity_limited,
                       "plant": self.plant_name, "plant_checks": self.n_verified,
                       "max_plant_mismatch": self.max_mismatch}
-        result = SimResult(self.name, self.dt, times[:done], *(log[k][:done] for k in _ARRAYS[1:]),
+        result = SimResult(self.name, self.dt, times[:done], *(log[k][:done] for k in ARRAYS[1:]),
                            diverged=diverged, message=message, wall_time=wall, meta=meta, F_cmd=F_cmd,
                            saturation=saturation)
         if diverged and raise_on_divergence:

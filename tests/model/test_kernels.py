@@ -7,7 +7,7 @@ import pinocchio as pin
 from numpy.testing import assert_allclose
 
 import hexkit as hk
-from hexkit._kernel.tree import _quaternion_xyzw, _rotation, joint_forces, platform_rates
+from hexkit._kernel.tree import joint_forces, platform_rates, quaternion_xyzw, rotation
 
 
 def test_quaternion_conversions_match_pinocchio():
@@ -18,13 +18,13 @@ def test_quaternion_conversions_match_pinocchio():
     rotations += [pin.exp3(np.pi * 0.999 * e) for e in np.eye(3)]
     for R in rotations:
         q = np.zeros(4)
-        _quaternion_xyzw(R, q, 0)
+        quaternion_xyzw(R, q, 0)
         ref = pin.Quaternion(R).coeffs()
         assert_allclose(q * np.sign(q @ ref), ref, atol=1e-12)
         x = np.zeros(13)
         x[3:7] = 3.0 * q  # not normalised on purpose
         R2 = np.empty((3, 3))
-        _rotation(x, R2)
+        rotation(x, R2)
         assert_allclose(R2, R, atol=1e-12)
 
 
