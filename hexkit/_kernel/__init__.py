@@ -2,7 +2,7 @@
 hexapod, the packed model interface, and the closed loop that runs many control samples per call.
 
 Functions of flat arrays only, with no Python objects in the hot path. Layer 1, the bottom of the library: it may
-import :mod:`hexkit.errors` and nothing else of hexkit. The model layer (:mod:`hexkit.model`)
+import :mod:`hexkit.errors` and :mod:`hexkit._lazy` and nothing else of hexkit. The model layer (:mod:`hexkit.model`)
 evaluates the plant through it, the engine (:mod:`hexkit.sim.engine`) packs components into it.
 It sits below :mod:`hexkit.model` rather than inside :mod:`hexkit.sim` because the model's own
 forward kinematics and :class:`~hexkit.model.dynamics.ReducedDynamics` call its plant kernels;
@@ -16,17 +16,28 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "ActuatorKind": "layout",
     "CONFIG_FLOAT": "layout",
     "CONFIG_INT": "layout",
+    "COUNTS": "layout",
     "ControllerArrays": "layout",
     "ControllerKind": "layout",
     "ControllerParams": "layout",
-    "FILTER_BIQUAD": "layout",
+    "FilterKind": "layout",
+    "HYDRAULIC_STATE": "layout",
     "JOINT_CODES": "reduced",
     "JointTable": "packed",
+    "KernelLayout": "layout",
+    "LAG_QUADRATURE": "layout",
     "Layout": "layout",
+    "MASS_PROPERTIES": "layout",
     "PACKED_FLOATS": "packed",
     "PACKED_INTS": "packed",
+    "PID_STATE": "layout",
+    "PLANT_AUX": "layout",
     "PackedModel": "packed",
+    "Quadrature": "layout",
+    "ReferenceArrays": "layout",
+    "STATUS_INFO": "layout",
     "SensorArrays": "layout",
+    "SensorKind": "layout",
     "Status": "layout",
     "cholesky": "tree",
     "closure_gap": "reduced",
@@ -36,13 +47,19 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "joint_forces": "tree",
     "pack": "packed",
     "packed_eval": "packed",
+    "placements": "reduced",
     "platform_rates": "tree",
     "pose_defect": "tree",
+    "quaternion_xyzw": "tree",
     "reduced_derivative": "reduced",
+    "reduced_mass": "reduced",
     "reduced_rk4": "reduced",
+    "rotation": "tree",
     "run_loop": "loop",
     "same_geometry": "packed",
+    "solve_pivot": "tree",
     "spd_solve": "tree",
     "tree_map": "tree",
     "tree_state": "tree",
+    "unpack": "packed",
 })

@@ -21,10 +21,12 @@ How a component plugs into the compiled loop (:mod:`hexkit.sim.engine` reads not
   and fixed arrays), ``kernel_state()`` (its state as a dict keyed by :class:`ControllerArrays`
   field names) and ``load_kernel_state(arrays)`` (the state back from a
   :class:`ControllerArrays`); it also carries ``filter`` (its F_0 filter or None);
-- the leg sensor: ``kernel_config()``, ``kernel_state()`` / ``load_kernel_state(...)``
-  (:class:`SensorArrays` fields) and ``kernel_noise(n)`` (its next n noise draws);
-- a filter: ``kernel_kind`` (:data:`FILTER_BIQUAD` for order 2, else None), ``b``, ``a``,
-  ``kernel_state()`` / ``load_kernel_state(z)``;
+- the leg sensor: ``kernel_kind`` (a :class:`SensorKind`, None with an IMU), ``kernel_config()``,
+  ``kernel_state()`` / ``load_kernel_state(...)`` (:class:`SensorArrays` fields) and
+  ``kernel_noise(n)`` (its next n noise draws);
+- a filter: ``kernel_kind`` (:attr:`FilterKind.BIQUAD` for order 2, else None),
+  ``kernel_arrays()`` (its state and coefficients, the ``filter_z``, ``b``, ``a`` fields) and
+  ``load_kernel_state(z)``;
 - an actuator: ``kernel_kind`` (an :class:`ActuatorKind`), ``kernel_config()``,
   ``kernel_state()`` / ``load_kernel_state(...)`` (:class:`ActuatorArrays` fields, and the
   applied force).
@@ -41,9 +43,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["CI", "CF", "CONFIG_FLOAT", "CONFIG_INT", "FILTER_BIQUAD", "ActuatorArrays", "ActuatorKind",
-           "ControllerArrays", "ControllerKind", "ControllerParams", "Feedforward", "GModel", "GSource", "Layout",
-           "SensorArrays", "Status", "configure", "int_codes", "option_code"]
+__all__ = ["AUX", "AUX_STOP", "ActuatorArrays", "ActuatorKind", "CF", "CI", "CONFIG_FLOAT", "CONFIG_INT", "COUNT",
+           "COUNTS", "ControllerArrays", "ControllerKind", "ControllerParams", "Feedforward", "FilterKind",
+           "GModel", "GSource", "HYDRAULIC_STATE", "HZ", "INFO", "KernelLayout", "LAG_QUADRATURE", "Layout",
+           "MASS_PROPERTIES", "MP", "MP_STOP", "PID", "PID_STATE", "PLANT_AUX", "Quadrature", "ReferenceArrays",
+           "STATUS_INFO", "SensorArrays", "SensorKind", "Status", "configure", "int_codes", "option_code"]
 
 
 class Layout:
@@ -64,6 +68,8 @@ class Layout:
             forms in (1, *dims) (see :meth:`bounds`); compiled code evaluates them.
         index: Namedtuple field name -> offset of every leading field whose offset does not
             depend on ``dims`` (all fields when there are no dims).
+        stop: Namedtuple field name -> end offset of the leading fields whose end does not
+            depend on ``dims`` (compiled code slices ``a[MP.inertia:MP_STOP.inertia]``).
         size: Total length when there are no dims (else None).
     """
 
@@ -76,7 +82,7 @@ class Layout:
         terms = 1 + len(self.dims)
         self.spans = np.zeros((len(fields), 2, terms), dtype=np.int64)
         start = np.zeros(terms, dtype=np.int64)
-        fixed = []
+        fixed, fixed_stop = [], []
         for f, n in enumerate(self.names):
             size = np.zeros(terms, dtype=np.int64)
             symbols = [d for d in self.shapes[n] if isinstance(d, str)]
@@ -88,9 +94,13 @@ class Layout:
             if not start[1:].any():
                 fixed.append(n)
             start = start + size
+            if not start[1:].any():
+                fixed_stop.append(n)
         self.number = namedtuple(f"{_camel(name)}Fields", self.names)(*range(len(self.names)))
         self.index = namedtuple(f"{_camel(name)}Index", fixed)(*(int(self.spans[f, 0, 0])
                                                               for f in range(len(fixed))))
+        self.stop = namedtuple(f"{_camel(name)}Stop", fixed_stop)(*(int(self.spans[f, 1, 0])
+                                                               for f in range(len(fixed_stop))))
         self.size = int(start[0]) if not self.dims else None
 
     def bounds(self, **dims: int) -> dict[str, slice]:
@@ -117,6 +127,11 @@ class Layout:
             out[sl] = v
         return out
 
+    def read(self, array: np.ndarray, **dims: int) -> dict[str, np.ndarray]:
+        """Every field of ``array`` as a view of its declared shape (a one-value field: shape (1,))."""
+        return {n: array[sl].reshape(tuple(dims.get(d, d) for d in self.shapes[n]))
+                for n, sl in self.bounds(**dims).items()}
+
 
 def _camel(name: str) -> str:
     return "".join(w.capitalize() for w in name.replace("-", " ").split())
@@ -130,9 +145,9 @@ CONFIG_INT = Layout("config int", [(n, 1) for n in (
     "noise",           # the sensor adds noise (drawn beforehand)
     "sensor_filter",   # the sensor filters L_ddot (a biquad)
     "controller",      # ControllerKind
-    "feedforward",     # index in hexkit.control.protocol.FEEDFORWARDS
-    "g_source",        # INDI: index in hexkit.control.nominal.G_SOURCES
-    "g_model",         # INDI: 0 the full model, 1 the platform only
+    "feedforward",     # Feedforward
+    "g_source",        # INDI: GSource
+    "g_model",         # INDI: GModel
     "f0_window",       # INDI: F_0 weighted over two commands
     "f0_model",        # INDI: F_0 from its lag actuator model
     "f0_filter",       # INDI: F_0 through the acceleration filter
@@ -231,27 +246,144 @@ def option_code(kind: type[IntEnum], option: str) -> int:
     return int(kind[option.upper()])
 
 
-FILTER_BIQUAD = "biquad"
-"""The one filter kind the compiled loop runs: a 2nd-order transposed direct form II, 6 channels."""
+class FilterKind(IntEnum):
+    """The filters the compiled loop runs (a filter's ``kernel_kind``)."""
+
+    BIQUAD = 0  # 2nd-order transposed direct form II, 6 channels (hexkit.devices.filters, order 2)
+
+
+class SensorKind(IntEnum):
+    """The sensors the compiled loop runs (the sensor's ``kernel_kind``)."""
+
+    LEG_LENGTHS = 0  # hexkit.devices.sensors.LegSensor without an IMU
 
 
 class Status(IntEnum):
-    """What stopped a call of :func:`hexkit._kernel.loop.run_loop` (it returns the int)."""
+    """What stopped a call of :func:`hexkit._kernel.loop.run_loop` (it returns the int); the fields
+    of ``info`` (:data:`STATUS_INFO`) a status fills are named in its comment."""
 
     OK = 0                   # all samples done
-    STROKE = 1               # a true leg length left the stroke (info: leg, length)
+    STROKE = 1               # a true leg length left the stroke (info: leg, value = length)
     NONFINITE_STATE = 2      # a true leg length is not finite
-    LEG_ERROR = 3            # the worst leg error is above the divergence limit (info: error)
+    LEG_ERROR = 3            # the worst leg error is above the divergence limit (info: value = error)
     INDI_G_NOT_PD = 4        # INDI's G_n is not positive definite
     FK_SINGULAR = 5          # NDI's forward kinematics hit a singular Jacobian (info: iterations)
-    FK_NOT_CONVERGED = 6     # NDI's forward kinematics did not converge (info: residual, iterations)
+    FK_NOT_CONVERGED = 6     # NDI's forward kinematics did not converge (info: value = residual, iterations)
     H_SINGULAR = 7           # NDI's leg Jacobian is singular
-    G_SINGULAR = 8           # NDI's or PID's G is singular
+    G_SINGULAR = 8           # NDI's G is singular
     NONFINITE_FORCE = 9      # the controller returned a non-finite force
     PLANT_MASS_MATRIX = 10   # the plant's T^T M T is not positive definite
-    PLANT_NONFINITE = 11     # the plant (or hydraulic actuator) state became non-finite
-    FK_STROKE = 12           # NDI: a measured length is outside the stroke (info: leg, length)
+    PLANT_NONFINITE = 11     # the plant state became non-finite
+    FK_STROKE = 12           # NDI: a measured length is outside the stroke (info: leg, value = length)
     NOMINAL_MASS_MATRIX = 13  # the nominal model's T^T M T is not positive definite
+    PID_G_SINGULAR = 14      # PID's G (of its gravity feed-forward) is singular
+    PLANT_ACTUATOR_NONFINITE = 15  # the hydraulic actuator's coupled plant and actuator state became non-finite
+
+
+# ----------------------------------------------------------------------------- small arrays in and out of a call
+STATUS_INFO = Layout("status info", [
+    ("leg", 1),         # the leg of a STROKE / FK_STROKE
+    ("value", 1),       # the length [m] (STROKE, FK_STROKE), leg error [m] (LEG_ERROR) or residual [m]
+    ("iterations", 1),  # forward-kinematics iterations done (FK_SINGULAR, FK_NOT_CONVERGED)
+])
+"""``info`` of :func:`hexkit._kernel.loop.run_loop`: what a :class:`Status` other than OK reports."""
+
+COUNTS = Layout("counts", [("force_saturated", 1), ("velocity_limited", 1)])
+"""``counts`` of :func:`hexkit._kernel.loop.run_loop`: samples with the command clipped / a leg rate
+above its limit, in and out."""
+
+PID_STATE = Layout("pid state", [("integral", 6), ("last_t", 1), ("has_last", 1)])
+"""PID's state (:attr:`ControllerArrays.pid`): integral of the leg error (6,) [m s], the last
+sample time [s], and 1.0 if there is one (else 0.0)."""
+
+MASS_PROPERTIES = Layout("mass properties", [("mass", 1), ("com", 3), ("inertia", (3, 3))])
+"""INDI's nominal platform (:attr:`ControllerArrays.mass_properties`): mass [kg], CoM [m] in the
+platform frame, inertia [kg m^2] about the CoM in the platform frame (row-major)."""
+
+HYDRAULIC_STATE = Layout("hydraulic state", [("spool", 6), ("pressure", 6)])
+"""The hydraulic actuator's state (:attr:`ActuatorArrays.hydraulic_z`): spool positions x_v (6,)
+(normalised, in [-1, 1]) and load pressures P_L (6,) [Pa]."""
+
+PLANT_AUX = Layout("plant aux", [("G", (6, 6)), ("gap", 1)])
+"""``aux`` of :func:`hexkit._kernel.packed.packed_eval`, out: the effectiveness matrix G (6, 6)
+[1/kg] (row-major) and the closure gap [m] of the evaluated state."""
+
+INFO, COUNT, PID, MP, HZ, AUX = (STATUS_INFO.index, COUNTS.index, PID_STATE.index, MASS_PROPERTIES.index,
+                                 HYDRAULIC_STATE.index, PLANT_AUX.index)  # offsets, for the kernels
+MP_STOP, AUX_STOP = MASS_PROPERTIES.stop, PLANT_AUX.stop
+
+
+class Quadrature(NamedTuple):
+    """A quadrature rule on [0, 1].
+
+    Attributes:
+        nodes: Nodes (n,) in [0, 1].
+        weights: Weights (n,), summing to 1.
+    """
+
+    nodes: np.ndarray
+    weights: np.ndarray
+
+
+def _gauss_legendre(n: int) -> Quadrature:
+    nodes, weights = np.polynomial.legendre.leggauss(n)
+    return Quadrature(0.5 * (nodes + 1.0), 0.5 * weights)
+
+
+LAG_QUADRATURE = _gauss_legendre(4)
+"""The 4-point Gauss-Legendre rule of the lag actuator's interval forces (exact for its
+polynomial pieces; :class:`hexkit.devices.actuators.IntervalForces`), a kernel constant."""
+
+
+class ReferenceArrays(NamedTuple):
+    """The reference rows of a call of :func:`hexkit._kernel.loop.run_loop`.
+
+    Attributes:
+        L, Ld, Ldd: Leg lengths [m], rates [m/s], accelerations [m/s^2] (n, 6).
+        position: Platform position (n, 3) [m], base frame.
+        rotation: Platform rotation (n, 3, 3), base frame.
+    """
+
+    L: np.ndarray
+    Ld: np.ndarray
+    Ldd: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+
+
+class KernelLayout(NamedTuple):
+    """A hexapod's geometry and index arrays for the compiled kernels
+    (:attr:`hexkit.model.loader.HexapodModel.kernel_layout`): the arguments of
+    :func:`hexkit._kernel.tree.tree_state` (in its order) plus the gimbal indices; the first
+    fields of :class:`hexkit._kernel.packed.PackedModel`.
+
+    Attributes:
+        upper, lower: Upper / lower joint centres (6, 3) [m] (platform / base frame).
+        leg_frames: Leg frames (6, 3, 3).
+        ff_rot, ff_trans: Placement of the free-flyer joint in the world (3, 3), (3,) [m].
+        ff_q, ff_v: Its first q / v index.
+        u1_q, u2_q, act_q, u1_v, u2_v, act_v: The leg joints' q / v indices (6,) each.
+        gimbal_v: The gimbals' v indices (12,).
+    """
+
+    upper: np.ndarray
+    lower: np.ndarray
+    leg_frames: np.ndarray
+    ff_rot: np.ndarray
+    ff_trans: np.ndarray
+    ff_q: int
+    ff_v: int
+    u1_q: np.ndarray
+    u2_q: np.ndarray
+    act_q: np.ndarray
+    u1_v: np.ndarray
+    u2_v: np.ndarray
+    act_v: np.ndarray
+    gimbal_v: np.ndarray
+
+    @property
+    def tree_state_args(self) -> tuple:
+        return self[:13]
 
 
 # ----------------------------------------------------------------------------- the components' arrays
@@ -292,9 +424,8 @@ class ControllerArrays(NamedTuple):
         filter_z: State of INDI's F_0 filter (2, 6).
         b, a: Its coefficients (3,) each (zeros without a filter).
         G_fixed: INDI's G_n of the "neutral" source (6, 6) [1/kg].
-        mass_properties: INDI's nominal platform mass [kg], CoM (3,) [m] in the platform frame
-            and inertia (9,) [kg m^2] about the CoM, platform frame (13,).
-        pid: PID's integral (6,) [m s], last sample time [s], 1 if there is one (8,).
+        mass_properties: INDI's nominal platform mass properties (:data:`MASS_PROPERTIES`).
+        pid: PID's state (:data:`PID_STATE`).
         fk_position, fk_rotation: NDI's last forward-kinematics pose (3,) [m], (3, 3).
         G_last: The last sample's G_n (6, 6) [1/kg], out (NaN until a sample sets it).
     """
@@ -312,17 +443,31 @@ class ControllerArrays(NamedTuple):
     fk_rotation: np.ndarray
     G_last: np.ndarray
 
+    @classmethod
+    def blank(cls) -> ControllerArrays:
+        """Every field at its blank value (zeros; the identity rotation; G_last NaN), for a
+        controller to fill the fields it uses (``_replace``)."""
+        return cls(history=np.zeros((2, 6)), intervals=np.zeros((2, 4, 6)), model_force=np.zeros(6),
+                   filter_z=np.zeros((2, 6)), b=np.zeros(3), a=np.zeros(3), G_fixed=np.zeros((6, 6)),
+                   mass_properties=np.zeros(MASS_PROPERTIES.size), pid=np.zeros(PID_STATE.size),
+                   fk_position=np.zeros(3), fk_rotation=np.eye(3), G_last=np.full((6, 6), np.nan))
+
 
 class ActuatorArrays(NamedTuple):
     """The actuator state in the compiled loop.
 
     Attributes:
         lag_force: The lag actuator's force (6,) [N].
-        hydraulic_z: The hydraulic state [spool x_v (6), load pressure P_L (6) [Pa]] (12,).
+        hydraulic_z: The hydraulic state (:data:`HYDRAULIC_STATE`).
     """
 
     lag_force: np.ndarray
     hydraulic_z: np.ndarray
+
+    @classmethod
+    def blank(cls) -> ActuatorArrays:
+        """Every field zero, for an actuator to fill the fields it uses (``_replace``)."""
+        return cls(lag_force=np.zeros(6), hydraulic_z=np.zeros(HYDRAULIC_STATE.size))
 
 
 class ControllerParams(NamedTuple):
@@ -333,8 +478,8 @@ class ControllerParams(NamedTuple):
         nominal: The nominal model the kernel evaluates (a
             :class:`hexkit.model.dynamics.ReducedDynamics`, its ``packed`` arrays).
         G_fixed: G_n of the "neutral" source (6, 6) [1/kg] (zeros when unused).
-        mass_properties: Nominal platform mass properties (13,) (zeros when unused; layout of
-            :attr:`ControllerArrays.mass_properties`).
+        mass_properties: Nominal platform mass properties (:data:`MASS_PROPERTIES`; zeros when
+            unused).
     """
 
     config: dict

@@ -38,7 +38,21 @@ import math
 
 import numpy as np
 
-from .layout import CF, CI, ActuatorKind, ControllerKind, GModel, GSource, Status, int_codes
+from .layout import (
+    CF,
+    CI,
+    COUNT,
+    HZ,
+    INFO,
+    LAG_QUADRATURE,
+    PID,
+    ActuatorKind,
+    ControllerKind,
+    GModel,
+    GSource,
+    Status,
+    int_codes,
+)
 from .loop_parts import (
     biquad,
     clip,
@@ -64,6 +78,7 @@ __all__ = ["run_loop"]
 # Plain ints for the compiled code (the kernel compares and returns ints).
 _S, _CTRL, _ACT = int_codes(Status), int_codes(ControllerKind), int_codes(ActuatorKind)
 _SRC, _GM = int_codes(GSource), int_codes(GModel)
+_GL_NODES, _GL_WEIGHTS = LAG_QUADRATURE  # a constant of the compiled code
 
 
 @njit(cache=True)
@@ -112,7 +127,7 @@ def _pose_state(position, R, xp):
 
 
 @njit(cache=True)
-def _indi(ci, cf, N, Wn, W, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
+def _indi(ci, cf, N, Wn, W, ctrl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
     """:meth:`hexkit.control.IndiController.step` into Fn; returns a status code. With the
     "state" source on a nominal model of the plant's geometry, the velocity map and joint
     placements of the plant at x (``W``, the sample's true leg state) serve G_n as they are."""
@@ -125,7 +140,7 @@ def _indi(ci, cf, N, Wn, W, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
         if src == _SRC.STATE:
             xp[:7] = x[:7]
         else:
-            _pose_state(ref[3][i], ref[4][i], xp)
+            _pose_state(ref.position[i], ref.rotation[i], xp)
         reuse = src == _SRC.STATE and ci[CI.same_geometry]
         if reuse:
             T, Rm, pm = W.T, W.Rm, W.pm
@@ -148,7 +163,7 @@ def _indi(ci, cf, N, Wn, W, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
             for s in range(6):
                 Gs[r, s] = 0.5 * (G[r, s] + G[s, r])
     nu = np.empty(6)
-    virtual_control(ci[CI.feedforward], cf[CF.kp], cf[CF.kd], ref[0][i], ref[1][i], ref[2][i], yL, mLd, nu)
+    virtual_control(ci[CI.feedforward], cf[CF.kp], cf[CF.kd], ref.L[i], ref.Ld[i], ref.Ldd[i], yL, mLd, nu)
     rhs = nu - mLdd
     dF = np.empty(6)
     if not spd_solve(Gs, rhs, dF):
@@ -178,7 +193,7 @@ def _indi(ci, cf, N, Wn, W, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs):
         for r in range(m - 1):
             c_iv[r] = c_iv[r + 1]
         lag_interval(c_force, Fn, cf[CF.ctrl_tau], cf[CF.ctrl_rate], cf[CF.ctrl_limit], cf[CF.dt], c_iv[m - 1],
-                     gl[0], gl[1])
+                     _GL_NODES, _GL_WEIGHTS)
     return _S.OK
 
 
@@ -188,11 +203,11 @@ def _ndi(ci, cf, N, Wn, ctrl, stroke, info, i, ref, yL, mLd, Fn, Gs):
     fk_c, fk_R = ctrl.fk_position, ctrl.fk_rotation
     for k in range(6):
         if yL[k] < stroke[0, k] or yL[k] > stroke[1, k]:
-            info[0], info[1] = k, yL[k]
+            info[INFO.leg], info[INFO.value] = k, yL[k]
             return _S.FK_STROKE
     status, residual, its = fk_newton(yL, fk_c, fk_R, N.upper, N.lower, cf[CF.fk_tol], 50)
     if status != 0:
-        info[1], info[2] = residual, its
+        info[INFO.value], info[INFO.iterations] = residual, its
         return _S.FK_SINGULAR if status == 1 else _S.FK_NOT_CONVERGED
     xp = np.empty(13)
     _pose_state(fk_c, fk_R, xp)
@@ -207,7 +222,7 @@ def _ndi(ci, cf, N, Wn, ctrl, stroke, info, i, ref, yL, mLd, Fn, Gs):
     G = np.empty((6, 6))
     effectiveness_of(Wn.T, Wn.Mred, N.act_v, G)
     nu = np.empty(6)
-    virtual_control(ci[CI.feedforward], cf[CF.kp], cf[CF.kd], ref[0][i], ref[1][i], ref[2][i], yL, mLd, nu)
+    virtual_control(ci[CI.feedforward], cf[CF.kp], cf[CF.kd], ref.L[i], ref.Ld[i], ref.Ldd[i], yL, mLd, nu)
     rhs = np.empty(6)
     for r in range(6):
         rhs[r] = nu[r] - Wn.ddq[N.act_v[r]]
@@ -222,15 +237,15 @@ def _pid(ci, cf, N, Wn, ctrl, t, i, ref, yL, mLd, Fn, Gs):
     pid = ctrl.pid
     kp, kd, ki = cf[CF.kp], cf[CF.kd], cf[CF.ki]
     for k in range(6):
-        e = ref[0][i, k] - yL[k]
-        if pid[7] != 0.0:
-            pid[k] += e * (t - pid[6])
-        Fn[k] = kp * e + ki * pid[k] + kd * (ref[1][i, k] - mLd[k])
-    pid[6], pid[7] = t, 1.0
+        e = ref.L[i, k] - yL[k]
+        if pid[PID.has_last] != 0.0:
+            pid[PID.integral + k] += e * (t - pid[PID.last_t])
+        Fn[k] = kp * e + ki * pid[PID.integral + k] + kd * (ref.Ld[i, k] - mLd[k])
+    pid[PID.last_t], pid[PID.has_last] = t, 1.0
     if not ci[CI.pid_ff]:
         return _S.OK
     xp = np.empty(13)
-    _pose_state(ref[3][i], ref[4][i], xp)
+    _pose_state(ref.position[i], ref.rotation[i], xp)
     if not derivative(N, Wn, xp, np.zeros(6), np.empty(13)):
         return _S.NOMINAL_MASS_MATRIX
     G = np.empty((6, 6))
@@ -242,14 +257,14 @@ def _pid(ci, cf, N, Wn, ctrl, t, i, ref, yL, mLd, Fn, Gs):
             Gs[r, s] = 0.5 * (G[r, s] + G[s, r])
     dF = np.empty(6)
     if not solve_pivot(Gs, rhs, dF):
-        return _S.G_SINGULAR
+        return _S.PID_G_SINGULAR
     for k in range(6):
         Fn[k] = Fn[k] + dF[k]
     return _S.OK
 
 
 @njit(cache=True)
-def _drive(ci, cf, P, W, act, gl, x, Fn, applied, buf):
+def _drive(ci, cf, P, W, act, x, Fn, applied, buf):
     """:meth:`hexkit.devices.actuators.Actuator.drive`: x (13,) one control period on with the command
     Fn held, the mean applied force into ``applied``; returns a status code."""
     act_f, act_z = act.lag_force, act.hydraulic_z
@@ -270,7 +285,7 @@ def _drive(ci, cf, P, W, act, gl, x, Fn, applied, buf):
             ok = ok and math.isfinite(x[a])
         for a in range(12):
             ok = ok and math.isfinite(act_z[a])
-        return _S.OK if ok else _S.PLANT_NONFINITE
+        return _S.OK if ok else _S.PLANT_ACTUATOR_NONFINITE
     for s in range(n):
         if kind == _ACT.LAG:  # lag: its force depends on time only, RK4 gets the stage values
             clip(Fn, cf[CF.act_limit], u)
@@ -285,7 +300,7 @@ def _drive(ci, cf, P, W, act, gl, x, Fn, applied, buf):
         x[:] = xn
     if kind == _ACT.LAG:
         iv = np.empty((4, 6))
-        lag_interval(act_f, Fn, cf[CF.act_tau], cf[CF.act_rate], cf[CF.act_limit], dt, iv, gl[0], gl[1])
+        lag_interval(act_f, Fn, cf[CF.act_tau], cf[CF.act_rate], cf[CF.act_limit], dt, iv, _GL_NODES, _GL_WEIGHTS)
         for a in range(6):
             applied[a] = 0.5 * (iv[1, a] + iv[2, a])
     else:
@@ -294,9 +309,9 @@ def _drive(ci, cf, P, W, act, gl, x, Fn, applied, buf):
 
 
 @njit(cache=True, nogil=True)  # other threads (the viewer's GUI, viser) run during a call
-def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor, ctrl, act, x, F, F_cmd,
+def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, ref, sensor, ctrl, act, x, F, F_cmd,
              counts, logs, info, t0_index):
-    """Run ``ref[0].shape[0]`` control samples from the state given; returns (status, samples
+    """Run ``ref.L.shape[0]`` control samples from the state given; returns (status, samples
     done), the status an int of :class:`hexkit._kernel.layout.Status`.
 
     Args:
@@ -305,15 +320,15 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
         ci, cf: the configuration (:data:`~hexkit._kernel.layout.CONFIG_INT` /
             :data:`~hexkit._kernel.layout.CONFIG_FLOAT`).
         limits: (stroke (2, 6), force limit (6,), velocity limit (6,)).
-        gl: Gauss-Legendre nodes and weights of the lag's interval forces.
-        ref: reference rows (L, L_dot, L_ddot (n, 6), position (n, 3), rotation (n, 3, 3)).
+        ref: the reference rows, a :class:`~hexkit._kernel.layout.ReferenceArrays`.
         sensor: the sensor's :class:`~hexkit._kernel.layout.SensorArrays`, in and out.
         ctrl: the controller's :class:`~hexkit._kernel.layout.ControllerArrays`, in and out.
         act: the actuator's :class:`~hexkit._kernel.layout.ActuatorArrays`, in and out.
         x, F, F_cmd: plant state (13,), applied force and command (6,), in and out.
-        counts: [force-saturated, velocity-limited] samples, in and out.
+        counts: samples with the command clipped / a leg rate limited
+            (:data:`~hexkit._kernel.layout.COUNTS`), in and out.
         logs: (L, L_dot, F, state before the step (n, 13), closure gap (n,), F_cmd) rows.
-        info: (3,) leg index, value and iterations of a failure.
+        info: what a failure reports (:data:`~hexkit._kernel.layout.STATUS_INFO`), out.
         t0_index: sample index k of the first row.
     """
     P, N = unpack(p_ints, p_floats), unpack(n_ints, n_floats)
@@ -327,7 +342,7 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
     buf = (np.empty(13), np.empty((4, 13)), np.empty((4, 12)), np.empty(12), np.empty(6), np.empty(6), np.empty(6),
            np.empty(6))
     kind = ci[CI.controller]
-    n = ref[0].shape[0]
+    n = ref.L.shape[0]
     for i in range(n):
         t = (t0_index + i) * cf[CF.dt]
         # -- true leg state at x
@@ -354,17 +369,17 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
         # -- divergence checks, in the order of Simulation.step
         for k in range(6):
             if L[k] < stroke[0, k] or L[k] > stroke[1, k]:
-                info[0], info[1] = k, L[k]
+                info[INFO.leg], info[INFO.value] = k, L[k]
                 return _S.STROKE, i
-            worst = max(worst, abs(ref[0][i, k] - L[k]))
+            worst = max(worst, abs(ref.L[i, k] - L[k]))
         if not finite:
             return _S.NONFINITE_STATE, i
         if worst > cf[CF.divergence]:
-            info[1] = worst
+            info[INFO.value] = worst
             return _S.LEG_ERROR, i
         _sense(ci, cf, sensor, i, L, Ld, Ldd, yL, mLd, mLdd)
         if kind == _CTRL.INDI:
-            code = _indi(ci, cf, N, Wn, W, ctrl, gl, x, i, ref, yL, mLd, mLdd, Fn, Gs)
+            code = _indi(ci, cf, N, Wn, W, ctrl, x, i, ref, yL, mLd, mLdd, Fn, Gs)
         elif kind == _CTRL.NDI:
             code = _ndi(ci, cf, N, Wn, ctrl, stroke, info, i, ref, yL, mLd, Fn, Gs)
         else:
@@ -382,11 +397,11 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
             if sat:
                 for a in range(6):
                     Fn[a] = min(max(Fn[a], -f_lim[a]), f_lim[a])
-                counts[0] += 1
+                counts[COUNT.force_saturated] += 1
         if ci[CI.velocity_limit]:
             for a in range(6):
                 if abs(Ld[a]) > v_lim[a]:
-                    counts[1] += 1
+                    counts[COUNT.velocity_limited] += 1
                     break
         # -- log the state before the step, then drive the plant
         log_x[i] = x
@@ -394,14 +409,14 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, gl, ref, sensor
         for a in range(3, 7):
             log_x[i, a] = x[a] / qn
         xs[:] = x
-        code = _drive(ci, cf, P, W, act, gl, xs, Fn, applied, buf)
+        code = _drive(ci, cf, P, W, act, xs, Fn, applied, buf)
         if code != _S.OK:
             return code, i
         log_L[i], log_Ld[i], log_F[i], log_Fcmd[i] = L, Ld, applied, Fn
         F_cmd[:] = Fn
         for a in range(6):
             if ci[CI.actuator] == _ACT.HYDRAULIC:
-                F[a] = cf[CF.hyd_area] * act.hydraulic_z[6 + a]
+                F[a] = cf[CF.hyd_area] * act.hydraulic_z[HZ.pressure + a]
             elif ci[CI.actuator] == _ACT.LAG:
                 F[a] = act.lag_force[a]
             else:

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .layout import CF, Feedforward, int_codes
+from .layout import CF, HZ, MP, MP_STOP, Feedforward, int_codes
 from .reduced import closure_gap, placements, reduced_derivative, reduced_rk4
 from .tree import njit, tree_map
 
@@ -190,15 +190,15 @@ def hydraulic_rate(cf, ff, z, u, Ld, dz):
     command u and leg rates Ld (``ff``: the velocity feed-forward)."""
     A, leak = cf[CF.hyd_area], cf[CF.hyd_leak]
     for i in range(6):
-        x_v, P_L = z[i], z[6 + i]
+        x_v, P_L = z[HZ.spool + i], z[HZ.pressure + i]
         c = cf[CF.hyd_kf] * (u[i] - A * P_L)
         if ff:
             need = A * Ld[i] + leak * P_L
             c = c + need / max(_flow_gain(cf, P_L, need), 1e-3 * cf[CF.hyd_kq])
         c = min(max(c, -1.0), 1.0)
         Q = _flow_gain(cf, P_L, x_v) * x_v
-        dz[i] = (c - x_v) / cf[CF.hyd_tauv]
-        dz[6 + i] = cf[CF.hyd_cp] * (Q - A * Ld[i] - leak * P_L)
+        dz[HZ.spool + i] = (c - x_v) / cf[CF.hyd_tauv]
+        dz[HZ.pressure + i] = cf[CF.hyd_cp] * (Q - A * Ld[i] - leak * P_L)
 
 
 @njit(cache=True)
@@ -218,7 +218,7 @@ def coupled_rk4(P, W, x, z, u, h, cf, ff, xk, zk, zs, xn, mean):
         for a in range(12):
             zs[a] = z[a] if stage == 0 else z[a] + w * zk[stage - 1, a]
         for a in range(6):
-            force[a] = A * zs[6 + a]
+            force[a] = A * zs[HZ.pressure + a]
             mean[a] += (1.0 if stage == 0 or stage == 3 else 2.0) * force[a]
         if not derivative(P, W, xn, force, xk[stage]):
             return 1
@@ -240,15 +240,15 @@ def coupled_rk4(P, W, x, z, u, h, cf, ff, xk, zk, zs, xn, mean):
 @njit(cache=True)
 def platform_mass(mp, R, M):
     """:func:`hexkit.model.effectiveness.platform_mass_matrix`: the platform-only Cartesian mass
-    (6, 6) about its origin, base frame; mp = [mass, CoM (3, platform frame), inertia (9, about
-    the CoM)]."""
-    m = mp[0]
+    (6, 6) about its origin, base frame; ``mp`` of :data:`hexkit._kernel.layout.MASS_PROPERTIES`."""
+    m = mp[MP.mass]
     r = np.empty(3)
+    o = MP.com  # offset of the CoM
     for a in range(3):
-        r[a] = R[a, 0] * mp[1] + R[a, 1] * mp[2] + R[a, 2] * mp[3]
+        r[a] = R[a, 0] * mp[o] + R[a, 1] * mp[o + 1] + R[a, 2] * mp[o + 2]
     rx = np.zeros((3, 3))
     rx[0, 1], rx[0, 2], rx[1, 0], rx[1, 2], rx[2, 0], rx[2, 1] = -r[2], r[1], r[2], -r[0], -r[1], r[0]
-    Ic = mp[4:13].reshape((3, 3))
+    Ic = mp[MP.inertia:MP_STOP.inertia].reshape((3, 3))
     for a in range(3):
         for b in range(3):
             M[a, b] = m if a == b else 0.0

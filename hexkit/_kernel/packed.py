@@ -13,12 +13,12 @@ into a :class:`PackedModel` (``P.act_v``), so a new field is one line in a decla
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections import namedtuple
 
 import numpy as np
 
 from ..errors import ModelError
-from .layout import Layout
+from .layout import AUX, AUX_STOP, KernelLayout, Layout
 from .reduced import JOINT_CODES, closure_gap, placements, reduced_derivative, reduced_rk4
 from .tree import cholesky, njit, tree_map
 
@@ -107,58 +107,28 @@ _FLOAT_SPANS, _FLOAT = PACKED_FLOATS.spans, PACKED_FLOATS.number
 _HEAD = PACKED_INTS.index
 
 
-class PackedModel(NamedTuple):
-    """A packed model as the kernels read it (:func:`unpack`: views into the two arrays).
+_FRICTION = ("friction",)
+_TABLE = ("parent", "jtype", "axis", "iq", "iv", "Rp", "pp", "mass", "lever", "inertia", "gravity")  # JointTable
+_CLOSURES = ("cj1", "cp1", "cj2", "cp2")
 
-    Attributes: the kernel layout of :meth:`hexkit.model.loader.HexapodModel` (upper, lower
-    (6, 3), leg_frames (6, 3, 3), ff_rot (3, 3), ff_trans (3,), ff_q, ff_v, the leg joints'
-    q / v indices (6,) each, gimbal_v (12,)), friction (nf,), the :class:`JointTable` (parent,
-    jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity) and the closures (cj1, cp1, cj2,
-    cp2: joint and point (nc, 3) of each side).
-    """
+PackedModel = namedtuple("PackedModel", KernelLayout._fields + _FRICTION + _TABLE + _CLOSURES)
+PackedModel.__doc__ = """A packed model as the kernels read it (:func:`unpack`: views into the two arrays).
 
-    upper: np.ndarray
-    lower: np.ndarray
-    leg_frames: np.ndarray
-    ff_rot: np.ndarray
-    ff_trans: np.ndarray
-    ff_q: int
-    ff_v: int
-    u1_q: np.ndarray
-    u2_q: np.ndarray
-    act_q: np.ndarray
-    u1_v: np.ndarray
-    u2_v: np.ndarray
-    act_v: np.ndarray
-    gimbal_v: np.ndarray
-    friction: np.ndarray
-    parent: np.ndarray
-    jtype: np.ndarray
-    axis: np.ndarray
-    iq: np.ndarray
-    iv: np.ndarray
-    Rp: np.ndarray
-    pp: np.ndarray
-    mass: np.ndarray
-    lever: np.ndarray
-    inertia: np.ndarray
-    gravity: np.ndarray
-    cj1: np.ndarray
-    cp1: np.ndarray
-    cj2: np.ndarray
-    cp2: np.ndarray
+Attributes: the fields of :class:`hexkit._kernel.layout.KernelLayout` (upper, lower (6, 3),
+leg_frames (6, 3, 3), ff_rot (3, 3), ff_trans (3,), ff_q, ff_v, the leg joints' q / v indices (6,)
+each, gimbal_v (12,)), friction (nf,), the :class:`JointTable` (parent, jtype, axis, iq, iv, Rp,
+pp, mass, lever, inertia, gravity) and the closures (cj1, cp1, cj2, cp2: joint and point (nc, 3)
+of each side).
+"""
 
 
 def pack(layout, friction, table, closures) -> tuple[np.ndarray, np.ndarray]:
     """(ints, floats): the kernel layout, friction, joint table and closures as flat arrays
     (:data:`PACKED_INTS`, :data:`PACKED_FLOATS`)."""
-    names = ("upper", "lower", "leg_frames", "ff_rot", "ff_trans", "ff_q", "ff_v", "u1_q", "u2_q", "act_q", "u1_v",
-             "u2_v", "act_v", "gimbal_v")
-    values = dict(zip(names, layout))
+    values = dict(zip(KernelLayout._fields, layout))
     values["friction"] = friction
-    values.update(zip(("parent", "jtype", "axis", "iq", "iv", "Rp", "pp", "mass", "lever", "inertia", "gravity"),
-                      table))
-    values.update(zip(("cj1", "cp1", "cj2", "cp2"), closures))
+    values.update(zip(_TABLE, table))
+    values.update(zip(_CLOSURES, closures))
     dims = dict(nj=values["parent"].shape[0], nc=values["cj1"].shape[0], nf=friction.shape[0])
     values.update(dims)
     return PACKED_INTS.pack(values, np.int64, **dims), PACKED_FLOATS.pack(values, np.float64, **dims)
@@ -261,7 +231,7 @@ def packed_eval(ints, floats, x, F0, Fm, F1, dt, mode, out, T_out, M_out, ddq_ou
     into ``out`` (13,); mode 1 takes an RK4 step of ``dt`` with forces F0 / Fm / F1 into ``out``.
     Leaves the velocity map T (nv, 6), the reduced mass matrix (6, 6) and the tree accelerations
     (nv,) of the last evaluation in T_out, M_out, ddq_out, its tree configuration and velocity in
-    q (nq,) and v (nv,), and in ``aux`` (37,): G (6 x 6, row-major; mode 0: at ``x``) and the
+    q (nq,) and v (nv,), and in ``aux`` (:data:`~hexkit._kernel.layout.PLANT_AUX`): G (mode 0: at ``x``) and the
     closure gap [m] (mode 0: at ``x``; mode 1: at the state the step ended at, whose
     configuration is then left in q). Returns 0, 1 (T^T M T not positive definite) or 2
     (non-finite state)."""
@@ -284,8 +254,8 @@ def packed_eval(ints, floats, x, F0, Fm, F1, dt, mode, out, T_out, M_out, ddq_ou
                                 out)
         if not ok:
             return 1
-        effectiveness_of(T_out, M_out, act_v, aux[:36].reshape((6, 6)))
-        aux[36] = closure_gap(parent, Rm, pm, cj1, cp1, cj2, cp2)
+        effectiveness_of(T_out, M_out, act_v, aux[AUX.G:AUX_STOP.G].reshape((6, 6)))
+        aux[AUX.gap] = closure_gap(parent, Rm, pm, cj1, cp1, cj2, cp2)
         return 0
     code = reduced_rk4(x, F0, Fm, F1, dt, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q,
                        act_q, u1_v, u2_v, act_v, gimbal_v, friction, parent, jtype, axis, iq, iv, Rp, pp, mass,
@@ -295,5 +265,5 @@ def packed_eval(ints, floats, x, F0, Fm, F1, dt, mode, out, T_out, M_out, ddq_ou
         tree_map(out, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v,
                  q, Tq, cb, False)
         placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm)
-        aux[36] = closure_gap(parent, Rm, pm, cj1, cp1, cj2, cp2)
+        aux[AUX.gap] = closure_gap(parent, Rm, pm, cj1, cp1, cj2, cp2)
     return code

@@ -44,7 +44,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._kernel.layout import ControllerKind, ControllerParams, Feedforward, GModel, GSource, option_code
+from .._kernel.layout import (
+    MASS_PROPERTIES,
+    ControllerKind,
+    ControllerParams,
+    Feedforward,
+    GModel,
+    GSource,
+    option_code,
+)
 from .._kernel.tree import spd_solve
 from ..devices.actuators import ActuatorParams, IntervalForces, LagActuator
 from ..devices.filters import ButterworthLowPass
@@ -243,7 +251,7 @@ class IndiController:
         if self._actuator is not None:
             a = self._actuator
             config.update(ctrl_tau=a.tau, ctrl_rate=a.rate, ctrl_limit=a.limit)
-        G_fixed, mass = np.zeros((6, 6)), np.zeros(13)
+        G_fixed, mass = np.zeros((6, 6)), np.zeros(MASS_PROPERTIES.size)
         if self.g_source == "neutral":
             G_fixed = np.ascontiguousarray(self._neutral_G(), dtype=float)
         if self._G.plant is not None:
@@ -251,7 +259,8 @@ class IndiController:
         else:  # the platform model needs the controller's geometry only (H)
             nominal = plant if self.hexapod is plant.hexapod else ReducedDynamics(self.hexapod)
             mp = self._G.mass_properties
-            mass = np.concatenate([[mp.platform_mass], mp.platform_cog, np.ravel(mp.platform_inertia)])
+            mass = MASS_PROPERTIES.pack({"mass": mp.platform_mass, "com": mp.platform_cog, "inertia": mp.platform_inertia},
+                                        float)
         return ControllerParams(config, nominal, G_fixed, mass)
 
     def kernel_state(self) -> dict:
@@ -264,7 +273,7 @@ class IndiController:
                                           dtype=float)
             state["model_force"] = np.asarray(self._actuator.force, dtype=float).copy()
         if self._filter is not None:
-            state.update(filter_z=self._filter.kernel_state(), b=self._filter.b.copy(), a=self._filter.a.copy())
+            state.update(zip(("filter_z", "b", "a"), self._filter.kernel_arrays()))
         return state
 
     def load_kernel_state(self, arrays) -> None:

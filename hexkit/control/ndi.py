@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._kernel.layout import ControllerKind, ControllerParams, Feedforward, option_code
+from .._kernel.layout import MASS_PROPERTIES, ControllerKind, ControllerParams, Feedforward, option_code
 from ..errors import SingularPoseError
 from ..model.dynamics import ReducedDynamics
 from ..model.kinematics import Pose, Twist, forward_kinematics, inverse_kinematics, leg_jacobian
@@ -38,12 +38,15 @@ class NdiController:
         self._pose = Pose(g.neutral_position, g.neutral_rotation)
         self.last_G = None
 
+    fk_tol = 1e-10
+    """Tolerance [m] of the forward kinematics of the measured lengths."""
+
     def reset(self, forces: np.ndarray) -> None:
         g = self.hexapod.geometry
         self._pose = Pose(g.neutral_position, g.neutral_rotation)
 
     def step(self, measurement, reference) -> np.ndarray:
-        fk = forward_kinematics(self.hexapod, measurement.L, initial=self._pose, tol=1e-10)
+        fk = forward_kinematics(self.hexapod, measurement.L, initial=self._pose, tol=self.fk_tol)
         self._pose = fk.pose
         H = leg_jacobian(inverse_kinematics(self.hexapod, fk.pose, check_stroke=False))
         try:
@@ -72,8 +75,9 @@ class NdiController:
     def kernel_params(self, plant) -> ControllerParams:
         """Configuration and nominal model for the compiled loop (``plant``, the simulation's, is
         not used)."""
-        config = {"feedforward": option_code(Feedforward, self.gains.feedforward), "kp": self.gains.kp, "kd": self.gains.kd}
-        return ControllerParams(config, self._plant, np.zeros((6, 6)), np.zeros(13))
+        config = {"feedforward": option_code(Feedforward, self.gains.feedforward), "kp": self.gains.kp, "kd": self.gains.kd,
+                  "fk_tol": self.fk_tol}
+        return ControllerParams(config, self._plant, np.zeros((6, 6)), np.zeros(MASS_PROPERTIES.size))
 
     def kernel_state(self) -> dict:
         """The last forward-kinematics pose (the next solve's start), keyed by

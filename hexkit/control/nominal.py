@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import UnknownOptionError
+from ..validate import limited
 
 __all__ = ["G_MODELS", "G_SOURCES", "GnEvaluator", "NominalG", "STATIC_NOMINALS"]
 
@@ -46,8 +47,6 @@ class NominalG:
     mass_scale: float = 1.0
 
     def __post_init__(self):
-        from ..validate import limited
-
         if self.source not in G_SOURCES:
             raise UnknownOptionError("G source", self.source, G_SOURCES)
         if self.model not in G_MODELS:

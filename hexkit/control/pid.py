@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .._kernel.layout import ControllerKind, ControllerParams
+from .._kernel.layout import MASS_PROPERTIES, PID_STATE, ControllerKind, ControllerParams
 from ..errors import SingularPoseError
 from ..model.dynamics import ReducedDynamics
 from ..model.effectiveness import effectiveness_pinocchio
@@ -72,18 +72,18 @@ class PidController:
         """Configuration and nominal model (for the feed-forward) for the compiled loop
         (``plant``, the simulation's, is not used)."""
         config = {"pid_ff": self.gains.gravity_feedforward, "kp": self.kp, "kd": self.kd, "ki": self.ki}
-        return ControllerParams(config, self._plant, np.zeros((6, 6)), np.zeros(13))
+        return ControllerParams(config, self._plant, np.zeros((6, 6)), np.zeros(MASS_PROPERTIES.size))
 
     def kernel_state(self) -> dict:
-        """[integral (6) [m s], last sample time [s], 1 if there is one] (8,), keyed by
+        """The state (:data:`hexkit._kernel.layout.PID_STATE`), keyed by
         :class:`hexkit._kernel.layout.ControllerArrays` fields."""
-        pid = np.zeros(8)
-        pid[:6] = self._integral
-        if self._last_t is not None:
-            pid[6], pid[7] = self._last_t, 1.0
+        has_last = self._last_t is not None
+        pid = PID_STATE.pack({"integral": self._integral, "last_t": self._last_t if has_last else 0.0,
+                              "has_last": 1.0 if has_last else 0.0}, float)
         return {"pid": pid}
 
     def load_kernel_state(self, arrays) -> None:
         """Take the state back from the compiled loop's :class:`hexkit._kernel.layout.ControllerArrays`."""
-        self._integral = arrays.pid[:6].copy()
-        self._last_t = float(arrays.pid[6]) if arrays.pid[7] else None
+        pid = PID_STATE.read(arrays.pid)
+        self._integral = pid["integral"].copy()
+        self._last_t = float(pid["last_t"][0]) if pid["has_last"][0] else None

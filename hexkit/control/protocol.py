@@ -14,6 +14,7 @@ import numpy as np
 
 from ..devices.sensors import Measurement
 from ..errors import UnknownOptionError
+from ..validate import limited
 
 if TYPE_CHECKING:  # annotations only; kinematics loads Pinocchio
     from ..model.kinematics import Pose
@@ -89,8 +90,6 @@ class LoopGains:
     feedforward: str = "acceleration"
 
     def __post_init__(self):
-        from ..validate import limited
-
         for name in ("bandwidth_hz", "damping"):
             object.__setattr__(self, name, limited(getattr(self, name), name, name))
         if self.feedforward not in FEEDFORWARDS:
@@ -128,6 +127,4 @@ class PidGains:
     gravity_feedforward: bool = True
 
     def __post_init__(self):
-        from ..validate import limited
-
         object.__setattr__(self, "bandwidth_hz", limited(self.bandwidth_hz, "bandwidth_hz", "bandwidth_hz"))

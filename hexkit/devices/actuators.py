@@ -22,9 +22,10 @@ from typing import Callable, NamedTuple, Protocol
 
 import numpy as np
 
-from .._kernel.layout import ActuatorKind
-from ..errors import ParameterError, UnknownOptionError
+from .._kernel.layout import LAG_QUADRATURE, ActuatorKind
+from ..errors import HexkitError, ParameterError, UnknownOptionError
 from ..model.state import normalise_quaternion
+from ..validate import limited, number
 
 __all__ = [
     "ACTUATOR_MODELS",
@@ -42,9 +43,8 @@ __all__ = [
 ACTUATOR_MODELS = ("lag", "hydraulic")
 
 # Gauss-Legendre nodes and weights on [0, 1] (4 points: exact for polynomials of degree <= 7),
-# for the interval forces of the lag (also the compiled loop's, hexkit._kernel.loop_parts).
-GL_NODES, GL_WEIGHTS = np.polynomial.legendre.leggauss(4)
-GL_NODES, GL_WEIGHTS = 0.5 * (GL_NODES + 1.0), 0.5 * GL_WEIGHTS
+# for the interval forces of the lag: the compiled loop's constant, so both loops use one rule.
+GL_NODES, GL_WEIGHTS = LAG_QUADRATURE
 
 
 @dataclass(frozen=True)
@@ -82,8 +82,6 @@ class HydraulicParams:
     velocity_feedforward: bool = True
 
     def __post_init__(self):
-        from ..validate import number
-
         for name in ("piston_area_m2", "supply_pressure_Pa", "bulk_modulus_Pa", "total_volume_m3",
                      "rated_flow_m3_per_s", "rated_pressure_drop_Pa", "valve_bandwidth_hz"):
             object.__setattr__(self, name, number(getattr(self, name), name, minimum=0.0))
@@ -104,8 +102,6 @@ class HydraulicParams:
 def _positive_or_none(obj, name: str) -> None:
     """None or a finite number > 0 (numpy scalars accepted, stored as float); a bandwidth at most
     the bound of :data:`hexkit.validate.LIMITS` (its lag time constant must not underflow)."""
-    from ..validate import limited, number
-
     v = getattr(obj, name)
     if v is None:
         return
@@ -464,8 +460,6 @@ class HydraulicActuator:
         Raises:
             HexkitError: the plant or actuator state became non-finite.
         """
-        from ..errors import HexkitError
-
         u = self.clip_command(command)
         z = self.z
         h = dt / substeps

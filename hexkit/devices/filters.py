@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._kernel.layout import FILTER_BIQUAD
+from .._kernel.layout import FilterKind
 from ..errors import ParameterError
 
 __all__ = ["ButterworthLowPass", "butterworth_coefficients"]
@@ -90,14 +90,20 @@ class ButterworthLowPass:
 
     # -- the compiled loop's interface (hexkit._kernel.layout)
     @property
-    def kernel_kind(self) -> str | None:
-        """The compiled loop's filter kind (:data:`hexkit._kernel.layout.FILTER_BIQUAD` for order
-        2), or None: it cannot run this filter."""
-        return FILTER_BIQUAD if self.order == 2 else None
+    def kernel_kind(self) -> FilterKind | None:
+        """The compiled loop's filter kind (:attr:`hexkit._kernel.layout.FilterKind.BIQUAD` for
+        order 2), or None: it cannot run this filter."""
+        return FilterKind.BIQUAD if self.order == 2 else None
 
     def kernel_state(self) -> np.ndarray:
         """A copy of the state (order, channels) for the compiled loop (:meth:`state`)."""
         return self.state()
+
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(state (order, channels), b, a) for the compiled loop (copies): the ``filter_z``,
+        ``b``, ``a`` fields of :class:`hexkit._kernel.layout.SensorArrays` /
+        :class:`~hexkit._kernel.layout.ControllerArrays`."""
+        return self.kernel_state(), self.b.copy(), self.a.copy()
 
     def load_kernel_state(self, z: np.ndarray) -> None:
         """Take the state (order, channels) back from the compiled loop (copied)."""

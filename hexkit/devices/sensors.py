@@ -31,7 +31,9 @@ from typing import NamedTuple
 import numpy as np
 
 from .._kernel.fastmath import cross3
+from .._kernel.layout import SensorKind
 from ..errors import ParameterError, UnknownOptionError
+from ..validate import finite_array, integer, limited, number
 from .filters import ButterworthLowPass
 
 __all__ = ["ImuParams", "ImuSample", "LegSensor", "Measurement", "PlatformImu", "SensorParams"]
@@ -40,8 +42,6 @@ _MODES = ("difference", "true")
 
 
 def _vector3(obj, name: str) -> None:
-    from ..validate import finite_array
-
     arr = finite_array(getattr(obj, name), name, 3, broadcast=True)
     object.__setattr__(obj, name, tuple(float(x) for x in arr))
 
@@ -67,8 +67,6 @@ class ImuParams:
     position: tuple = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
-        from ..validate import number
-
         for name in ("accel_noise_std", "gyro_noise_std"):
             object.__setattr__(self, name, number(getattr(self, name), name, minimum=0.0, inclusive_min=True))
         for name in ("accel_bias", "gyro_bias", "position"):
@@ -147,8 +145,6 @@ class SensorParams:
     def __post_init__(self):
         if self.acceleration not in _MODES:
             raise UnknownOptionError("acceleration mode", self.acceleration, _MODES)
-        from ..validate import finite_array, integer, limited, number
-
         for name in ("noise_std", "quantisation"):  # numpy scalars accepted, stored as float
             object.__setattr__(self, name, number(getattr(self, name), name, minimum=0.0, maximum=1.0,
                                                   inclusive_min=True, unit="m"))
@@ -263,12 +259,24 @@ class LegSensor:
             acc = self.filter.step(acc)
         return Measurement(t, y0, Ld_est, acc, pose, imu)
 
+    @property
+    def adds_noise(self) -> bool:
+        """Whether :meth:`measure` draws length noise (a noise level, and the lengths measured:
+        the "true" mode draws none)."""
+        return self.params.noise_std > 0 and self.params.acceleration != "true"
+
     # -- the compiled loop's interface (hexkit._kernel.layout)
+    @property
+    def kernel_kind(self) -> SensorKind | None:
+        """:attr:`~hexkit._kernel.layout.SensorKind.LEG_LENGTHS`, or None with an IMU (the
+        compiled loop does not run it)."""
+        return SensorKind.LEG_LENGTHS if self.params.imu is None else None
+
     def kernel_config(self) -> dict:
         """The sensor's configuration values, keyed by the names of
         :data:`hexkit._kernel.layout.CONFIG_INT` / :data:`~hexkit._kernel.layout.CONFIG_FLOAT`."""
         p = self.params
-        return {"sensor_true": p.acceleration == "true", "delay": p.delay_samples, "noise": p.noise_std > 0,
+        return {"sensor_true": p.acceleration == "true", "delay": p.delay_samples, "noise": self.adds_noise,
                 "sensor_filter": self.filter is not None, "quant": p.quantisation}
 
     def kernel_state(self) -> dict:
@@ -277,10 +285,8 @@ class LegSensor:
         hist = np.zeros((3 + self.params.delay_samples, 6))
         if self._hist:
             hist[:len(self._hist)] = np.array(self._hist)
-        flt = self.filter
-        return {"history": hist, "rows": np.array([len(self._hist)], dtype=np.int64),
-                "filter_z": np.zeros((2, 6)) if flt is None else flt.kernel_state(),
-                "b": np.zeros(3) if flt is None else flt.b.copy(), "a": np.zeros(3) if flt is None else flt.a.copy(),
+        z, b, a = (np.zeros((2, 6)), np.zeros(3), np.zeros(3)) if self.filter is None else self.filter.kernel_arrays()
+        return {"history": hist, "rows": np.array([len(self._hist)], dtype=np.int64), "filter_z": z, "b": b, "a": a,
                 "bias": np.broadcast_to(self._bias, (6,)).copy()}
 
     def load_kernel_state(self, arrays) -> None:
@@ -292,7 +298,6 @@ class LegSensor:
     def kernel_noise(self, n: int) -> np.ndarray:
         """The length noise of the next ``n`` samples (n, 6) [m], drawn from the sensor's own
         generator in the order :meth:`measure` draws it; (0, 6) when the sensor adds none."""
-        p = self.params
-        if p.noise_std and p.acceleration != "true":
-            return self._rng.normal(0.0, p.noise_std, size=(n, 6))
+        if self.adds_noise:
+            return self._rng.normal(0.0, self.params.noise_std, size=(n, 6))
         return np.zeros((0, 6))

@@ -21,6 +21,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from .._kernel.layout import AUX, AUX_STOP, PLANT_AUX
 from .._kernel.packed import JointTable, pack, packed_eval
 from .._kernel.tree import joint_forces, platform_rates, tree_state
 from ..choices import PLANTS
@@ -245,7 +246,7 @@ class ReducedDynamics(ConstrainedDynamics):
         self._T = np.empty((nv, 6))
         self._Mred = np.empty((6, 6))
         self._ddq = np.empty(nv)
-        self._aux = np.zeros(37)  # G (row-major) and the closure gap of the last evaluation
+        self._aux = np.zeros(PLANT_AUX.size)  # G and the closure gap of the last evaluation
 
     @property
     def packed(self) -> tuple[np.ndarray, np.ndarray]:
@@ -288,13 +289,13 @@ class ReducedDynamics(ConstrainedDynamics):
     def effectiveness(self) -> np.ndarray:
         """G (6, 6) [1/kg] at the state of the last :meth:`derivative` / :meth:`accelerations`
         (computed in the same compiled call)."""
-        G = self._aux[:36].reshape(6, 6)
+        G = self._aux[AUX.G:AUX_STOP.G].reshape(6, 6)
         return 0.5 * (G + G.T)
 
     def closure_residual(self) -> float:
         """Closure gap [m] of the kernel's own tree configuration at the last evaluated state
         (after a :meth:`step`: the state the step ended at)."""
-        return float(self._aux[36])
+        return float(self._aux[AUX.gap])
 
     def step(self, x: np.ndarray, forces, dt: float, t: float = 0.0) -> np.ndarray:
         """One RK4 step (as :meth:`ConstrainedDynamics.step`); a held force array runs the

@@ -18,11 +18,11 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from .._kernel.layout import KernelLayout
 from ..errors import ModelError
 from ..validate import limited, number
 from .urdf_check import check_urdf, parse_closures
@@ -205,29 +205,6 @@ class HexapodModel:
             cm.calc(self.model, data.data, cd)  # else the Jacobian below is stale
         return pin.getConstraintsJacobian(self.model, data.data, self.constraint_models,
                                           data.constraint_datas)
-
-
-class KernelLayout(NamedTuple):
-    """Arguments of :func:`hexkit._kernel.tree.tree_state` (in its order) plus the gimbal indices."""
-
-    upper: np.ndarray
-    lower: np.ndarray
-    leg_frames: np.ndarray
-    ff_rot: np.ndarray
-    ff_trans: np.ndarray
-    ff_q: int
-    ff_v: int
-    u1_q: np.ndarray
-    u2_q: np.ndarray
-    act_q: np.ndarray
-    u1_v: np.ndarray
-    u2_v: np.ndarray
-    act_v: np.ndarray
-    gimbal_v: np.ndarray
-
-    @property
-    def tree_state_args(self) -> tuple:
-        return self[:13]
 
 
 class ModelData:

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..io import write_text
 from .params import SRSParams
 from .rotations import rotation_to_euler
@@ -75,8 +76,6 @@ def _visual_cylinder(radius, length, z_centre, rgba, material) -> str:
 def generate_urdf(params: SRSParams | None = None, name: str = "srs_hexapod") -> str:
     """Return the URDF text (tree + ``<loop_joint>`` closures + visuals) for ``params``."""
     if params is not None and not isinstance(params, SRSParams):
-        from ..errors import ParameterError
-
         raise ParameterError("params", f"must be an SRSParams, got {type(params).__name__}")
     p = params or SRSParams()
     h0 = p.neutral_height

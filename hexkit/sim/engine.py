@@ -8,7 +8,8 @@ The engine composes the components through their public kernel interfaces only (
   gives its configuration (by the names of the ``ci`` / ``cf`` layouts), its nominal model and
   fixed arrays, ``kernel_state()`` / ``load_kernel_state()`` move its state in and out of a
   :class:`~hexkit._kernel.layout.ControllerArrays`, and ``filter`` is its F_0 filter;
-- the sensor's ``kernel_config()``, ``kernel_state()`` / ``load_kernel_state()``
+- the sensor's ``kernel_kind`` (None: the kernel cannot run it), ``kernel_config()``,
+  ``kernel_state()`` / ``load_kernel_state()``
   (:class:`~hexkit._kernel.layout.SensorArrays`) and ``kernel_noise(n)``;
 - each filter's ``kernel_kind``, coefficients and ``kernel_state()`` / ``load_kernel_state()``;
 - the actuator's ``kernel_kind``, ``kernel_config()`` and ``kernel_state()`` /
@@ -40,22 +41,24 @@ import numpy as np
 from .._kernel.layout import (
     CONFIG_FLOAT,
     CONFIG_INT,
+    COUNT,
+    COUNTS,
+    INFO,
+    STATUS_INFO,
     ActuatorArrays,
-    ActuatorKind,
     ControllerArrays,
-    ControllerKind,
+    ReferenceArrays,
     SensorArrays,
     Status,
     configure,
 )
 from .._kernel.loop import run_loop
 from .._kernel.packed import same_geometry
-from ..devices.actuators import GL_NODES, GL_WEIGHTS
 from ..errors import ConvergenceError, DivergenceError, StrokeError
 from ..model.dynamics import announce_compilation
 from ..model.state import OMEGA, POSITION, QUATERNION, SIZE, VELOCITY
 
-__all__ = ["ENGINES", "SEGMENT", "CompiledLoop", "unsupported"]
+__all__ = ["CompiledLoop", "ENGINES", "SEGMENT", "unsupported"]
 
 ENGINES = ("auto", "compiled", "python")
 SEGMENT = 1000  # samples per compiled call at most (progress updates)
@@ -70,22 +73,12 @@ def unsupported(sim) -> str | None:
         return f"controller {type(c).__name__} is not one of the compiled ones"
     if getattr(act, "kernel_kind", None) is None:
         return f"actuator {type(act).__name__} is not one of the compiled ones"
-    if sim.sensor_params.imu is not None:
+    if getattr(sim.sensor, "kernel_kind", None) is None:
         return "a sensor with an IMU"
     for flt in (sim.sensor.filter, c.filter):
         if flt is not None and flt.kernel_kind is None:
             return "a filter of order other than 2"
     return None
-
-
-def _controller_arrays(state: dict, G_fixed: np.ndarray, mass_properties: np.ndarray) -> ControllerArrays:
-    """The controller's :class:`ControllerArrays`: its ``kernel_state()``, zeros elsewhere."""
-    blank = dict(history=np.zeros((2, 6)), intervals=np.zeros((2, 4, 6)), model_force=np.zeros(6),
-                 filter_z=np.zeros((2, 6)), b=np.zeros(3), a=np.zeros(3), pid=np.zeros(8), fk_position=np.zeros(3),
-                 fk_rotation=np.eye(3))
-    blank.update(state)
-    return ControllerArrays(**blank, G_fixed=G_fixed, mass_properties=mass_properties,
-                            G_last=np.full((6, 6), np.nan))
 
 
 class CompiledLoop:
@@ -100,7 +93,7 @@ class CompiledLoop:
         cf = np.zeros(CONFIG_FLOAT.size)
         params = c.kernel_params(sim.plant)
         configure(ci, cf, {"substeps": sim.substeps, "dt": sim.dt, "divergence": sim.divergence_limit,
-                           "fk_tol": 1e-10, "controller": c.kernel_kind, "actuator": act.kernel_kind,
+                           "controller": c.kernel_kind, "actuator": act.kernel_kind,
                            "force_limit": sim.force_limit is not None,
                            "velocity_limit": sim.velocity_limit is not None})
         configure(ci, cf, sim.sensor.kernel_config())
@@ -114,7 +107,6 @@ class CompiledLoop:
         self.stroke = np.ascontiguousarray(np.stack([g.min_length, g.max_length]), dtype=float)
         self.f_lim = np.full(6, np.inf) if sim.force_limit is None else np.broadcast_to(sim.force_limit, (6,)).astype(float)
         self.v_lim = np.full(6, np.inf) if sim.velocity_limit is None else np.broadcast_to(sim.velocity_limit, (6,)).astype(float)
-        self.gl = (GL_NODES.copy(), GL_WEIGHTS.copy())  # the lag interval forces' quadrature
 
     # ------------------------------------------------------------------ state in / out
     def load(self, noise: np.ndarray) -> None:
@@ -125,10 +117,11 @@ class CompiledLoop:
         sim.F = np.asarray(sim.F, dtype=float).copy()
         sim.F_cmd = np.asarray(sim.F_cmd, dtype=float).copy()
         self.sensor = SensorArrays(**sim.sensor.kernel_state(), noise=noise)
-        self.ctrl = _controller_arrays(sim.controller.kernel_state(), self.G_fixed, self.mass_properties)
-        self.act = ActuatorArrays(**{"lag_force": np.zeros(6), "hydraulic_z": np.zeros(12),
-                                     **sim.actuator.kernel_state()})
-        self.counts = np.array([sim.n_force_saturated, sim.n_velocity_limited], dtype=np.int64)
+        self.ctrl = ControllerArrays.blank()._replace(**sim.controller.kernel_state(), G_fixed=self.G_fixed,
+                                                      mass_properties=self.mass_properties)
+        self.act = ActuatorArrays.blank()._replace(**sim.actuator.kernel_state())
+        self.counts = COUNTS.pack({"force_saturated": sim.n_force_saturated,
+                                   "velocity_limited": sim.n_velocity_limited}, np.int64)
 
     def store(self) -> None:
         """Write the arrays back into the Python objects."""
@@ -136,7 +129,8 @@ class CompiledLoop:
         sim.sensor.load_kernel_state(self.sensor)
         sim.controller.load_kernel_state(self.ctrl)
         sim.actuator.load_kernel_state(self.act, sim.F)
-        sim.n_force_saturated, sim.n_velocity_limited = int(self.counts[0]), int(self.counts[1])
+        sim.n_force_saturated = int(self.counts[COUNT.force_saturated])
+        sim.n_velocity_limited = int(self.counts[COUNT.velocity_limited])
 
     # ------------------------------------------------------------------ running
     def run(self, ref, log: dict, n: int, bar=None) -> tuple[int, str]:
@@ -145,9 +139,9 @@ class CompiledLoop:
         sim = self.sim
         noise = sim.sensor.kernel_noise(n)
         self.load(noise)
-        arrays = [np.ascontiguousarray(a, dtype=float) for a in (ref.L, ref.Ld, ref.Ldd, ref.position, ref.rotation)]
+        arrays = ReferenceArrays(*(np.ascontiguousarray(getattr(ref, f), dtype=float) for f in ReferenceArrays._fields))
         log_x = np.zeros((n, SIZE))
-        info = np.zeros(3)
+        info = np.zeros(STATUS_INFO.size)
         (p_ints, p_floats), (n_ints, n_floats) = sim.plant.packed, self.nominal.packed
         limits = (self.stroke, self.f_lim, self.v_lim)
         i, message = 0, ""
@@ -160,8 +154,8 @@ class CompiledLoop:
                 end = min(n, i + SEGMENT, i + (every - k % every) if every else n)
                 sl = slice(i, end)
                 status, done = run_loop(
-                    p_ints, p_floats, n_ints, n_floats, self.ci, self.cf, limits, self.gl,
-                    tuple(a[sl] for a in arrays), self.sensor._replace(noise=noise[sl] if noise.shape[0] else noise),
+                    p_ints, p_floats, n_ints, n_floats, self.ci, self.cf, limits,
+                    ReferenceArrays(*(a[sl] for a in arrays)), self.sensor._replace(noise=noise[sl]),
                     self.ctrl, self.act, sim.x, sim.F, sim.F_cmd, self.counts,
                     (log["L"][sl], log["Ldot"][sl], log["F"][sl], log_x[sl], log["closure_residual"][sl],
                      log["F_cmd"][sl]), info, k)
@@ -186,7 +180,7 @@ class CompiledLoop:
         """The words of :meth:`hexkit.sim.simulation.Simulation.step` for a compiled status."""
         sim = self.sim
         at = f"t = {t:.4f} s"
-        leg, value = int(info[0]), float(info[1])
+        leg, value, iterations = int(info[INFO.leg]), float(info[INFO.value]), int(info[INFO.iterations])
         g = sim.hexapod.geometry
         failed = f"stopped at {at}: controller failed: "
         if status == Status.STROKE:
@@ -198,23 +192,23 @@ class CompiledLoop:
         if status == Status.INDI_G_NOT_PD:
             return failed + f"nominal G is not positive definite at {at}"
         if status == Status.FK_SINGULAR:
-            return failed + f"forward kinematics hit a singular leg Jacobian at iteration {int(info[2]) + 1}"
+            return failed + f"forward kinematics hit a singular leg Jacobian at iteration {iterations + 1}"
         if status == Status.FK_NOT_CONVERGED:
-            return failed + str(ConvergenceError("forward kinematics did not converge", value, int(info[2])))
+            return failed + str(ConvergenceError("forward kinematics did not converge", value, iterations))
         if status == Status.H_SINGULAR:
             return failed + f"leg Jacobian singular at {at}"
         if status == Status.G_SINGULAR:
-            if sim.controller.kernel_kind == ControllerKind.PID:
-                return failed + f"G is singular at the reference pose, t = {t:.4f} s"
             return failed + f"nominal G is singular at {at}"
+        if status == Status.PID_G_SINGULAR:
+            return failed + f"G is singular at the reference pose, t = {t:.4f} s"
         if status == Status.NONFINITE_FORCE:
             return f"diverged at {at}: controller returned non-finite forces"
         if status == Status.PLANT_MASS_MATRIX:
             return f"diverged at {at}: reduced mass matrix T^T M T is not positive definite at {at} (singular pose?)"
         if status == Status.PLANT_NONFINITE:
-            hydraulic = sim.actuator.kernel_kind == ActuatorKind.HYDRAULIC
-            what = "plant or actuator state" if hydraulic else "plant state"
-            return f"diverged at {at}: {what} became non-finite at t = {t + sim.dt:.4f} s"
+            return f"diverged at {at}: plant state became non-finite at t = {t + sim.dt:.4f} s"
+        if status == Status.PLANT_ACTUATOR_NONFINITE:
+            return f"diverged at {at}: plant or actuator state became non-finite at t = {t + sim.dt:.4f} s"
         if status == Status.FK_STROKE:
             return failed + str(StrokeError(leg, value, (float(g.min_length[leg]), float(g.max_length[leg]))))
         if status == Status.NOMINAL_MASS_MATRIX:
