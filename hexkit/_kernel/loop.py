@@ -42,6 +42,7 @@ from .layout import (
     CF,
     CI,
     COUNT,
+    HYDRAULIC_STATE,
     HZ,
     INFO,
     LAG_QUADRATURE,
@@ -79,6 +80,7 @@ __all__ = ["run_loop"]
 _S, _CTRL, _ACT = int_codes(Status), int_codes(ControllerKind), int_codes(ActuatorKind)
 _SRC, _GM = int_codes(GSource), int_codes(GModel)
 _GL_NODES, _GL_WEIGHTS = LAG_QUADRATURE  # a constant of the compiled code
+_NZ = HYDRAULIC_STATE.size
 
 
 @njit(cache=True)
@@ -283,7 +285,7 @@ def _drive(ci, cf, P, W, act, x, Fn, applied, buf):
         ok = True
         for a in range(13):
             ok = ok and math.isfinite(x[a])
-        for a in range(12):
+        for a in range(_NZ):
             ok = ok and math.isfinite(act_z[a])
         return _S.OK if ok else _S.PLANT_ACTUATOR_NONFINITE
     for s in range(n):
@@ -339,7 +341,7 @@ def run_loop(p_ints, p_floats, n_ints, n_floats, ci, cf, limits, ref, sensor, ct
     q, T, ddq, act_q, act_v = W.q, W.T, W.ddq, P.act_q, P.act_v
     L, Ld, Ldd, yL, mLd, mLdd = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
     Fn, applied, Gs, xs, out13 = np.empty(6), np.empty(6), np.empty((6, 6)), np.empty(13), np.empty(13)
-    buf = (np.empty(13), np.empty((4, 13)), np.empty((4, 12)), np.empty(12), np.empty(6), np.empty(6), np.empty(6),
+    buf = (np.empty(13), np.empty((4, 13)), np.empty((4, _NZ)), np.empty(_NZ), np.empty(6), np.empty(6), np.empty(6),
            np.empty(6))
     kind = ci[CI.controller]
     n = ref.L.shape[0]

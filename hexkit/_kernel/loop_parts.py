@@ -15,11 +15,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .layout import CF, HZ, MP, MP_STOP, Feedforward, int_codes
+from .layout import CF, HYDRAULIC_STATE, HZ, MP, MP_STOP, Feedforward, int_codes
 from .reduced import closure_gap, placements, reduced_derivative, reduced_rk4
 from .tree import njit, tree_map
 
 _FF = int_codes(Feedforward)
+_NZ = HYDRAULIC_STATE.size
 
 
 class Work(NamedTuple):
@@ -186,7 +187,7 @@ def _flow_gain(cf, P_L, direction):
 
 @njit(cache=True)
 def hydraulic_rate(cf, ff, z, u, Ld, dz):
-    """:meth:`hexkit.devices.actuators.HydraulicActuator.derivative`: dz/dt (12,) for the clipped
+    """:meth:`hexkit.devices.actuators.HydraulicActuator.derivative`: dz/dt (:data:`~hexkit._kernel.layout.HYDRAULIC_STATE`) for the clipped
     command u and leg rates Ld (``ff``: the velocity feed-forward)."""
     A, leak = cf[CF.hyd_area], cf[CF.hyd_leak]
     for i in range(6):
@@ -203,7 +204,7 @@ def hydraulic_rate(cf, ff, z, u, Ld, dz):
 
 @njit(cache=True)
 def coupled_rk4(P, W, x, z, u, h, cf, ff, xk, zk, zs, xn, mean):
-    """:func:`hexkit.devices.actuators.rk4_coupled` of plant and hydraulic actuator: x (13,) and z (12,)
+    """:func:`hexkit.devices.actuators.rk4_coupled` of plant and hydraulic actuator: x (13,) and z (:data:`~hexkit._kernel.layout.HYDRAULIC_STATE`)
     in place one step of ``h``; ``mean`` (6,) the RK4 quadrature of the applied force A P_L.
     Returns 0, or 1 when T^T M T is not positive definite."""
     A = cf[CF.hyd_area]
@@ -215,7 +216,7 @@ def coupled_rk4(P, W, x, z, u, h, cf, ff, xk, zk, zs, xn, mean):
         w = 0.0 if stage == 0 else (h if stage == 3 else 0.5 * h)
         for a in range(13):
             xn[a] = x[a] if stage == 0 else x[a] + w * xk[stage - 1, a]
-        for a in range(12):
+        for a in range(_NZ):
             zs[a] = z[a] if stage == 0 else z[a] + w * zk[stage - 1, a]
         for a in range(6):
             force[a] = A * zs[HZ.pressure + a]
@@ -227,7 +228,7 @@ def coupled_rk4(P, W, x, z, u, h, cf, ff, xk, zk, zs, xn, mean):
         hydraulic_rate(cf, ff, zs, u, Ld, zk[stage])
     for a in range(13):
         x[a] = x[a] + h / 6.0 * (xk[0, a] + 2.0 * xk[1, a] + 2.0 * xk[2, a] + xk[3, a])
-    for a in range(12):
+    for a in range(_NZ):
         z[a] = z[a] + h / 6.0 * (zk[0, a] + 2.0 * zk[1, a] + 2.0 * zk[2, a] + zk[3, a])
     nrm = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6])
     for a in range(3, 7):

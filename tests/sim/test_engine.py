@@ -170,3 +170,38 @@ def test_kernel_option_codes_name_the_options():
     for kind, options in ((GSource, G_SOURCES), (GModel, G_MODELS), (Feedforward, FEEDFORWARDS)):
         assert tuple(m.name.lower() for m in kind) == options
         assert [int(m) for m in kind] == list(range(len(options)))
+
+
+def test_kernel_layouts_agree_with_the_component_groups():
+    """The small arrays declared in hexkit._kernel.layout have the sizes of the blank component
+    groups, their named offsets tile the array in declaration order, and read() gives back what
+    pack() wrote."""
+    from hexkit._kernel import layout as L
+
+    ctrl, act = L.ControllerArrays.blank(), L.ActuatorArrays.blank()
+    assert ctrl.pid.shape == (L.PID_STATE.size,) and ctrl.mass_properties.shape == (L.MASS_PROPERTIES.size,)
+    assert act.hydraulic_z.shape == (L.HYDRAULIC_STATE.size,)
+    for lay in (L.STATUS_INFO, L.COUNTS, L.PID_STATE, L.MASS_PROPERTIES, L.HYDRAULIC_STATE, L.PLANT_AUX):
+        assert list(lay.index) == [0, *list(lay.stop)[:-1]] and lay.stop[-1] == lay.size
+        values = {n: np.arange(int(np.prod(s)), dtype=float).reshape(s) + 10 * f
+                  for f, (n, s) in enumerate(lay.shapes.items())}
+        for n, v in lay.read(lay.pack(values, float)).items():
+            np.testing.assert_array_equal(v.reshape(values[n].shape), values[n])
+
+
+def test_every_compiled_status_has_its_message(hexapod):
+    """Each Status the kernel returns is worded as the Python loop words it (none falls through
+    to the generic 'compiled loop status'); the two that depend on the component have codes of
+    their own."""
+    from hexkit._kernel.layout import STATUS_INFO, Status
+    from hexkit.sim.engine import CompiledLoop
+
+    loop = CompiledLoop(get_scenario("pid-nominal").simulation(hexapod))
+    info = np.zeros(STATUS_INFO.size)
+    for status in Status:
+        if status != Status.OK:
+            assert "compiled loop status" not in loop._message(status, 0.5, info), status
+    assert loop._message(Status.PID_G_SINGULAR, 0.5, info) == \
+        "stopped at t = 0.5000 s: controller failed: G is singular at the reference pose, t = 0.5000 s"
+    assert loop._message(Status.PLANT_ACTUATOR_NONFINITE, 0.5, info) == \
+        "diverged at t = 0.5000 s: plant or actuator state became non-finite at t = 0.5010 s"
