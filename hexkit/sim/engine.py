@@ -11,7 +11,7 @@ The engine composes the components through their public kernel interfaces only (
 - the sensor's ``kernel_kind`` (None: the kernel cannot run it), ``kernel_config()``,
   ``kernel_state()`` / ``load_kernel_state()``
   (:class:`~hexkit._kernel.layout.SensorArrays`) and ``kernel_noise(n)``;
-- each filter's ``kernel_kind``, coefficients and ``kernel_state()`` / ``load_kernel_state()``;
+- each filter's ``kernel_kind``, ``kernel_arrays()`` (state and coefficients) and ``load_kernel_state()``;
 - the actuator's ``kernel_kind``, ``kernel_config()`` and ``kernel_state()`` /
   ``load_kernel_state()`` (:class:`~hexkit._kernel.layout.ActuatorArrays`);
 - the plant's ``packed`` arrays (:class:`hexkit.model.dynamics.ReducedDynamics`).
