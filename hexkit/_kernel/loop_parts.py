@@ -15,11 +15,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .layout import CF, Feedforward, int_codes
-from .reduced import _placements, closure_gap, reduced_derivative, reduced_rk4
+from .layout import CF, HYDRAULIC_STATE, HZ, MP, MP_STOP, Feedforward, int_codes
+from .reduced import closure_gap, placements, reduced_derivative, reduced_rk4
 from .tree import njit, tree_map
 
 _FF = int_codes(Feedforward)
+_NZ = HYDRAULIC_STATE.size
 
 
 class Work(NamedTuple):
@@ -95,7 +96,7 @@ def tree(P, W, x):
 @njit(cache=True)
 def place(P, W):
     """The joint placements of the tree configuration in W (after :func:`tree`) into W."""
-    _placements(W.q, P.parent, P.jtype, P.axis, P.Rp, P.pp, P.iq, W.Rm, W.pm)
+    placements(W.q, P.parent, P.jtype, P.axis, P.Rp, P.pp, P.iq, W.Rm, W.pm)
 
 
 @njit(cache=True)
@@ -186,24 +187,24 @@ def _flow_gain(cf, P_L, direction):
 
 @njit(cache=True)
 def hydraulic_rate(cf, ff, z, u, Ld, dz):
-    """:meth:`hexkit.devices.actuators.HydraulicActuator.derivative`: dz/dt (12,) for the clipped
+    """:meth:`hexkit.devices.actuators.HydraulicActuator.derivative`: dz/dt (:data:`~hexkit._kernel.layout.HYDRAULIC_STATE`) for the clipped
     command u and leg rates Ld (``ff``: the velocity feed-forward)."""
     A, leak = cf[CF.hyd_area], cf[CF.hyd_leak]
     for i in range(6):
-        x_v, P_L = z[i], z[6 + i]
+        x_v, P_L = z[HZ.spool + i], z[HZ.pressure + i]
         c = cf[CF.hyd_kf] * (u[i] - A * P_L)
         if ff:
             need = A * Ld[i] + leak * P_L
             c = c + need / max(_flow_gain(cf, P_L, need), 1e-3 * cf[CF.hyd_kq])
         c = min(max(c, -1.0), 1.0)
         Q = _flow_gain(cf, P_L, x_v) * x_v
-        dz[i] = (c - x_v) / cf[CF.hyd_tauv]
-        dz[6 + i] = cf[CF.hyd_cp] * (Q - A * Ld[i] - leak * P_L)
+        dz[HZ.spool + i] = (c - x_v) / cf[CF.hyd_tauv]
+        dz[HZ.pressure + i] = cf[CF.hyd_cp] * (Q - A * Ld[i] - leak * P_L)
 
 
 @njit(cache=True)
 def coupled_rk4(P, W, x, z, u, h, cf, ff, xk, zk, zs, xn, mean):
-    """:func:`hexkit.devices.actuators.rk4_coupled` of plant and hydraulic actuator: x (13,) and z (12,)
+    """:func:`hexkit.devices.actuators.rk4_coupled` of plant and hydraulic actuator: x (13,) and z (:data:`~hexkit._kernel.layout.HYDRAULIC_STATE`)
     in place one step of ``h``; ``mean`` (6,) the RK4 quadrature of the applied force A P_L.
     Returns 0, or 1 when T^T M T is not positive definite."""
     A = cf[CF.hyd_area]
@@ -215,10 +216,10 @@ def coupled_rk4(P, W, x, z, u, h, cf, ff, xk, zk, zs, xn, mean):
         w = 0.0 if stage == 0 else (h if stage == 3 else 0.5 * h)
         for a in range(13):
             xn[a] = x[a] if stage == 0 else x[a] + w * xk[stage - 1, a]
-        for a in range(12):
+        for a in range(_NZ):
             zs[a] = z[a] if stage == 0 else z[a] + w * zk[stage - 1, a]
         for a in range(6):
-            force[a] = A * zs[6 + a]
+            force[a] = A * zs[HZ.pressure + a]
             mean[a] += (1.0 if stage == 0 or stage == 3 else 2.0) * force[a]
         if not derivative(P, W, xn, force, xk[stage]):
             return 1
@@ -227,7 +228,7 @@ def coupled_rk4(P, W, x, z, u, h, cf, ff, xk, zk, zs, xn, mean):
         hydraulic_rate(cf, ff, zs, u, Ld, zk[stage])
     for a in range(13):
         x[a] = x[a] + h / 6.0 * (xk[0, a] + 2.0 * xk[1, a] + 2.0 * xk[2, a] + xk[3, a])
-    for a in range(12):
+    for a in range(_NZ):
         z[a] = z[a] + h / 6.0 * (zk[0, a] + 2.0 * zk[1, a] + 2.0 * zk[2, a] + zk[3, a])
     nrm = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6])
     for a in range(3, 7):
@@ -240,15 +241,15 @@ def coupled_rk4(P, W, x, z, u, h, cf, ff, xk, zk, zs, xn, mean):
 @njit(cache=True)
 def platform_mass(mp, R, M):
     """:func:`hexkit.model.effectiveness.platform_mass_matrix`: the platform-only Cartesian mass
-    (6, 6) about its origin, base frame; mp = [mass, CoM (3, platform frame), inertia (9, about
-    the CoM)]."""
-    m = mp[0]
+    (6, 6) about its origin, base frame; ``mp`` of :data:`hexkit._kernel.layout.MASS_PROPERTIES`."""
+    m = mp[MP.mass]
     r = np.empty(3)
+    o = MP.com  # offset of the CoM
     for a in range(3):
-        r[a] = R[a, 0] * mp[1] + R[a, 1] * mp[2] + R[a, 2] * mp[3]
+        r[a] = R[a, 0] * mp[o] + R[a, 1] * mp[o + 1] + R[a, 2] * mp[o + 2]
     rx = np.zeros((3, 3))
     rx[0, 1], rx[0, 2], rx[1, 0], rx[1, 2], rx[2, 0], rx[2, 1] = -r[2], r[1], r[2], -r[0], -r[1], r[0]
-    Ic = mp[4:13].reshape((3, 3))
+    Ic = mp[MP.inertia:MP_STOP.inertia].reshape((3, 3))
     for a in range(3):
         for b in range(3):
             M[a, b] = m if a == b else 0.0

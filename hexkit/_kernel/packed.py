@@ -1,29 +1,29 @@
 """The packed interface of the plant kernel (:mod:`hexkit._kernel.reduced`): the open tree read from a
 Pinocchio model (:class:`JointTable`), the whole model as two flat arrays (:func:`pack`,
-unpacked in compiled code by :func:`_unpack`), and :func:`packed_eval`, the one compiled call
+unpacked in compiled code by :func:`unpack`), and :func:`packed_eval`, the one compiled call
 behind :class:`hexkit.model.dynamics.ReducedDynamics`.
 
 The kernels of :mod:`hexkit._kernel.reduced` take about 45 arguments; numba's dispatcher costs about
 0.3 us per argument, more than the arithmetic, hence two arrays. Their fields are declared once
 (:data:`PACKED_INTS`, :data:`PACKED_FLOATS`, :class:`hexkit._kernel.layout.Layout`): :func:`pack`
-writes every field at the offset the declaration gives, :func:`_unpack` reads it back by name
+writes every field at the offset the declaration gives, :func:`unpack` reads it back by name
 into a :class:`PackedModel` (``P.act_v``), so a new field is one line in a declaration, one in
-:class:`PackedModel` and its read in :func:`_unpack`.
+:class:`PackedModel` and its read in :func:`unpack`.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections import namedtuple
 
 import numpy as np
 
 from ..errors import ModelError
-from .layout import Layout
-from .reduced import JOINT_CODES, _placements, closure_gap, reduced_derivative, reduced_rk4
+from .layout import AUX, AUX_STOP, KernelLayout, Layout
+from .reduced import JOINT_CODES, closure_gap, placements, reduced_derivative, reduced_rk4
 from .tree import cholesky, njit, tree_map
 
-__all__ = ["PACKED_FLOATS", "PACKED_INTS", "JointTable", "PackedModel", "effectiveness_of", "pack", "packed_eval",
-           "same_geometry"]
+__all__ = ["JointTable", "PACKED_FLOATS", "PACKED_INTS", "PackedModel", "effectiveness_of", "pack", "packed_eval",
+           "same_geometry", "unpack"]
 
 
 class JointTable:
@@ -107,58 +107,28 @@ _FLOAT_SPANS, _FLOAT = PACKED_FLOATS.spans, PACKED_FLOATS.number
 _HEAD = PACKED_INTS.index
 
 
-class PackedModel(NamedTuple):
-    """A packed model as the kernels read it (:func:`_unpack`: views into the two arrays).
+_FRICTION = ("friction",)
+_TABLE = ("parent", "jtype", "axis", "iq", "iv", "Rp", "pp", "mass", "lever", "inertia", "gravity")  # JointTable
+_CLOSURES = ("cj1", "cp1", "cj2", "cp2")
 
-    Attributes: the kernel layout of :meth:`hexkit.model.loader.HexapodModel` (upper, lower
-    (6, 3), leg_frames (6, 3, 3), ff_rot (3, 3), ff_trans (3,), ff_q, ff_v, the leg joints'
-    q / v indices (6,) each, gimbal_v (12,)), friction (nf,), the :class:`JointTable` (parent,
-    jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity) and the closures (cj1, cp1, cj2,
-    cp2: joint and point (nc, 3) of each side).
-    """
+PackedModel = namedtuple("PackedModel", KernelLayout._fields + _FRICTION + _TABLE + _CLOSURES)
+PackedModel.__doc__ = """A packed model as the kernels read it (:func:`unpack`: views into the two arrays).
 
-    upper: np.ndarray
-    lower: np.ndarray
-    leg_frames: np.ndarray
-    ff_rot: np.ndarray
-    ff_trans: np.ndarray
-    ff_q: int
-    ff_v: int
-    u1_q: np.ndarray
-    u2_q: np.ndarray
-    act_q: np.ndarray
-    u1_v: np.ndarray
-    u2_v: np.ndarray
-    act_v: np.ndarray
-    gimbal_v: np.ndarray
-    friction: np.ndarray
-    parent: np.ndarray
-    jtype: np.ndarray
-    axis: np.ndarray
-    iq: np.ndarray
-    iv: np.ndarray
-    Rp: np.ndarray
-    pp: np.ndarray
-    mass: np.ndarray
-    lever: np.ndarray
-    inertia: np.ndarray
-    gravity: np.ndarray
-    cj1: np.ndarray
-    cp1: np.ndarray
-    cj2: np.ndarray
-    cp2: np.ndarray
+Attributes: the fields of :class:`hexkit._kernel.layout.KernelLayout` (upper, lower (6, 3),
+leg_frames (6, 3, 3), ff_rot (3, 3), ff_trans (3,), ff_q, ff_v, the leg joints' q / v indices (6,)
+each, gimbal_v (12,)), friction (nf,), the :class:`JointTable` (parent, jtype, axis, iq, iv, Rp,
+pp, mass, lever, inertia, gravity) and the closures (cj1, cp1, cj2, cp2: joint and point (nc, 3)
+of each side).
+"""
 
 
 def pack(layout, friction, table, closures) -> tuple[np.ndarray, np.ndarray]:
     """(ints, floats): the kernel layout, friction, joint table and closures as flat arrays
     (:data:`PACKED_INTS`, :data:`PACKED_FLOATS`)."""
-    names = ("upper", "lower", "leg_frames", "ff_rot", "ff_trans", "ff_q", "ff_v", "u1_q", "u2_q", "act_q", "u1_v",
-             "u2_v", "act_v", "gimbal_v")
-    values = dict(zip(names, layout))
+    values = dict(zip(KernelLayout._fields, layout))
     values["friction"] = friction
-    values.update(zip(("parent", "jtype", "axis", "iq", "iv", "Rp", "pp", "mass", "lever", "inertia", "gravity"),
-                      table))
-    values.update(zip(("cj1", "cp1", "cj2", "cp2"), closures))
+    values.update(zip(_TABLE, table))
+    values.update(zip(_CLOSURES, closures))
     dims = dict(nj=values["parent"].shape[0], nc=values["cj1"].shape[0], nf=friction.shape[0])
     values.update(dims)
     return PACKED_INTS.pack(values, np.int64, **dims), PACKED_FLOATS.pack(values, np.float64, **dims)
@@ -172,7 +142,7 @@ def same_geometry(a: tuple, b: tuple) -> bool:
     """Whether two packed models (ints, floats) have the same tree and geometry (joints,
     placements, axes, legs, closures, gravity) and differ at most in inertias and friction: the
     velocity map and joint placements of one then serve the other."""
-    A, B = _unpack(*a), _unpack(*b)
+    A, B = unpack(*a), unpack(*b)
     return all(np.array_equal(getattr(A, n), getattr(B, n)) for n in PackedModel._fields
                if n not in _INERTIA_AND_FRICTION)
 
@@ -200,7 +170,7 @@ def _floats(floats, field, dims):
 
 
 @njit(cache=True)
-def _unpack(ints, floats):
+def unpack(ints, floats):
     """The :class:`PackedModel` of a packed model (views, no copies)."""
     nj, nc = ints[_HEAD.nj], ints[_HEAD.nc]
     d = (1, nj, nc, ints[_HEAD.nf])  # (1, *PACKED_INTS.dims)
@@ -261,12 +231,12 @@ def packed_eval(ints, floats, x, F0, Fm, F1, dt, mode, out, T_out, M_out, ddq_ou
     into ``out`` (13,); mode 1 takes an RK4 step of ``dt`` with forces F0 / Fm / F1 into ``out``.
     Leaves the velocity map T (nv, 6), the reduced mass matrix (6, 6) and the tree accelerations
     (nv,) of the last evaluation in T_out, M_out, ddq_out, its tree configuration and velocity in
-    q (nq,) and v (nv,), and in ``aux`` (37,): G (6 x 6, row-major; mode 0: at ``x``) and the
+    q (nq,) and v (nv,), and in ``aux`` (:data:`~hexkit._kernel.layout.PLANT_AUX`): G (mode 0: at ``x``) and the
     closure gap [m] (mode 0: at ``x``; mode 1: at the state the step ended at, whose
     configuration is then left in q). Returns 0, 1 (T^T M T not positive definite) or 2
     (non-finite state)."""
     (upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v, gimbal_v,
-     friction, parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity, cj1, cp1, cj2, cp2) = _unpack(ints, floats)
+     friction, parent, jtype, axis, iq, iv, Rp, pp, mass, lever, inertia, gravity, cj1, cp1, cj2, cp2) = unpack(ints, floats)
     nj = parent.shape[0]
     nv = T_out.shape[0]
     cb = np.empty(nv)
@@ -284,8 +254,8 @@ def packed_eval(ints, floats, x, F0, Fm, F1, dt, mode, out, T_out, M_out, ddq_ou
                                 out)
         if not ok:
             return 1
-        effectiveness_of(T_out, M_out, act_v, aux[:36].reshape((6, 6)))
-        aux[36] = closure_gap(parent, Rm, pm, cj1, cp1, cj2, cp2)
+        effectiveness_of(T_out, M_out, act_v, aux[AUX.G:AUX_STOP.G].reshape((6, 6)))
+        aux[AUX.gap] = closure_gap(parent, Rm, pm, cj1, cp1, cj2, cp2)
         return 0
     code = reduced_rk4(x, F0, Fm, F1, dt, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q,
                        act_q, u1_v, u2_v, act_v, gimbal_v, friction, parent, jtype, axis, iq, iv, Rp, pp, mass,
@@ -294,6 +264,6 @@ def packed_eval(ints, floats, x, F0, Fm, F1, dt, mode, out, T_out, M_out, ddq_ou
         Tq = np.empty((nv, 6))
         tree_map(out, upper, lower, leg_frames, ff_rot, ff_trans, ff_q, ff_v, u1_q, u2_q, act_q, u1_v, u2_v, act_v,
                  q, Tq, cb, False)
-        _placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm)
-        aux[36] = closure_gap(parent, Rm, pm, cj1, cp1, cj2, cp2)
+        placements(q, parent, jtype, axis, Rp, pp, iq, Rm, pm)
+        aux[AUX.gap] = closure_gap(parent, Rm, pm, cj1, cp1, cj2, cp2)
     return code
