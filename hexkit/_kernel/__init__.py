@@ -2,7 +2,7 @@
 hexapod, the packed model interface, and the closed loop that runs many control samples per call.
 
 Functions of flat arrays only, with no Python objects in the hot path. Layer 1, the bottom of the library: it may
-import :mod:`hexkit.errors` and :mod:`hexkit._lazy` and nothing else of hexkit. The model layer (:mod:`hexkit.model`)
+import :mod:`hexkit.errors` and nothing else of hexkit. The model layer (:mod:`hexkit.model`)
 evaluates the plant through it, the engine (:mod:`hexkit.sim.engine`) packs components into it.
 It sits below :mod:`hexkit.model` rather than inside :mod:`hexkit.sim` because the model's own
 forward kinematics and :class:`~hexkit.model.dynamics.ReducedDynamics` call its plant kernels;
@@ -20,7 +20,10 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "ControllerArrays": "layout",
     "ControllerKind": "layout",
     "ControllerParams": "layout",
+    "Feedforward": "layout",
     "FilterKind": "layout",
+    "GModel": "layout",
+    "GSource": "layout",
     "HYDRAULIC_STATE": "layout",
     "JOINT_CODES": "reduced",
     "JointTable": "packed",
@@ -45,6 +48,7 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "effectiveness_of": "packed",
     "int_codes": "layout",
     "joint_forces": "tree",
+    "option_code": "layout",
     "pack": "packed",
     "packed_eval": "packed",
     "placements": "reduced",

@@ -32,7 +32,7 @@ How a component plugs into the compiled loop (:mod:`hexkit.sim.engine` reads not
   applied force).
 
 A new kind of component needs a code here, its fields in the layouts and groups, and its
-branch in the kernel (:mod:`hexkit._kernel.loop`, :mod:`hexkit._kernel.loop_parts`).
+branch in the kernel (:mod:`hexkit._kernel.loop`, :mod:`hexkit._kernel.components`).
 """
 
 from __future__ import annotations

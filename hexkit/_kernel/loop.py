@@ -29,7 +29,7 @@ and hands them back after it, so a run can go on sample by sample afterwards. A 
 words the message. To add a component kind: its code and fields in :mod:`hexkit._kernel.layout`,
 its branch here (:func:`_indi` / :func:`_ndi` / :func:`_pid`, :func:`_drive`), its
 ``kernel_*`` methods on the Python class. Model tuples and the filter and actuator kernels:
-:mod:`hexkit._kernel.loop_parts`.
+:mod:`hexkit._kernel.components`.
 """
 
 from __future__ import annotations
@@ -38,6 +38,22 @@ import math
 
 import numpy as np
 
+from .components import (
+    biquad,
+    clip,
+    coupled_rk4,
+    derivative,
+    gap,
+    lag_at,
+    lag_interval,
+    place,
+    placed_gap,
+    platform_mass,
+    rk4,
+    tree,
+    virtual_control,
+    work,
+)
 from .layout import (
     CF,
     CI,
@@ -53,22 +69,6 @@ from .layout import (
     GSource,
     Status,
     int_codes,
-)
-from .loop_parts import (
-    biquad,
-    clip,
-    coupled_rk4,
-    derivative,
-    gap,
-    lag_at,
-    lag_interval,
-    place,
-    placed_gap,
-    platform_mass,
-    rk4,
-    tree,
-    virtual_control,
-    work,
 )
 from .packed import effectiveness_of, unpack
 from .reduced import reduced_mass

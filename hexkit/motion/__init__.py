@@ -11,6 +11,7 @@ __getattr__, __dir__, __all__ = attach(__name__, {
     "Circle": "trajectories",
     "CueInputError": "aircraft",
     "CueResult": "cueing",
+    "FLIP": "aircraft",
     "FRAMES": "aircraft",
     "FadeIn": "trajectories",
     "FilteredStep": "trajectories",

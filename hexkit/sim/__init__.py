@@ -8,6 +8,7 @@ Layer 6: may import :mod:`hexkit.control` and every layer below.
 from .._lazy import attach
 
 __getattr__, __dir__, __all__ = attach(__name__, {
+    "ARRAYS": "results",
     "CONTROLLERS": "scenarios",
     "CompiledLoop": "engine",
     "ENGINES": "engine",

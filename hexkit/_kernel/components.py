@@ -1,8 +1,8 @@
-"""Building blocks of the compiled closed loop (:mod:`hexkit._kernel.loop`), numba: the plant
-model as one named tuple, and the filter and actuator kernels, each the compiled twin of a
-Python class (named in its docstring; the tests compare the two loops).
+"""The compiled twins of the closed loop's components (:mod:`hexkit._kernel.loop`), numba: the
+plant model as one named tuple, the filter and the actuator kernels, each the twin of a Python
+class (named in its docstring; the tests compare the two loops).
 
-A model is the :class:`hexkit._kernel.packed.PackedModel` of :func:`hexkit._kernel.packed._unpack`
+A model is the :class:`hexkit._kernel.packed.PackedModel` of :func:`hexkit._kernel.packed.unpack`
 (``P``) with its :class:`Work` buffers (:func:`work`, ``W``), so the kernels pass two names
 instead of forty arrays and read fields by name (``P.act_v``, ``W.T``). The configuration arrays
 ``ci`` / ``cf`` are read through the offsets of :mod:`hexkit._kernel.layout` (``cf[CF.hyd_area]``).
