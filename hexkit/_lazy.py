@@ -6,7 +6,7 @@ and hands it to :func:`attach`; nothing is imported until a name is used, so ``i
 ``hexkit --help`` and ``hexkit scenarios`` stay free of Pinocchio, numba, scipy and matplotlib.
 Submodules are reachable as attributes too (``hexkit.model.kinematics``).
 
-Optional and heavy dependencies (matplotlib, viser, dask; later ones the same way) come through
+Optional and heavy dependencies (matplotlib, viser, dask, playwright; later ones the same way) come through
 :func:`optional`, which names the extra to install when one is missing.
 """
 
@@ -22,6 +22,7 @@ OPTIONAL = {
     "dask": "dask",
     "distributed": "dask",
     "matplotlib": None,
+    "playwright": "test",
     "viser": None,
 }
 """Heavy or optional packages imported only inside the functions that use them, with the extra of

@@ -255,9 +255,10 @@ LIGHT_PATH = {
 
 
 def test_imports_inside_functions_only_where_they_keep_commands_light():
-    """An import of a hexkit module inside a function is there to keep a light command light:
-    only modules on the light path (LIGHT_PATH) have them, or they are conditional (inside an
-    ``if`` or ``try``, e.g. a kernel only some runs need); elsewhere imports sit at the top."""
+    """An import inside a function is there to keep a light command light: only modules on the
+    light path (LIGHT_PATH) have them, or they are conditional (inside an ``if`` or ``try``);
+    elsewhere every import, of hexkit or of another package, sits at the top of the module
+    (optional packages come through hexkit._lazy.optional, which is a call, not an import)."""
     found = []
     for m, f in MODULES.items():
         if m in LIGHT_PATH:
@@ -265,7 +266,7 @@ def test_imports_inside_functions_only_where_they_keep_commands_light():
         tree = ast.parse(f.read_text())
         for fn in ast.walk(tree):
             if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                found += [f"{m}:{n.lineno}" for n in fn.body if isinstance(n, ast.ImportFrom) and n.level]
+                found += [f"{m}:{n.lineno}" for n in fn.body if isinstance(n, (ast.Import, ast.ImportFrom))]
     assert found == []
 
 

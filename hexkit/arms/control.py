@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from ..control.protocol import LoopGains, ReferenceSample
 from ..devices.sensors import LegSensor, Measurement, SensorParams
@@ -140,7 +141,5 @@ class SerialComputedTorqueController:
         pass
 
     def step(self, measurement: Measurement, reference: ReferenceSample) -> np.ndarray:
-        import pinocchio as pin
-
         nu = self.gains.virtual_control(measurement, reference)
         return pin.rnea(self.model, self.data, measurement.L, measurement.Ld, nu)

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import NamedTuple, Sequence
 
 import numpy as np
+import pinocchio as pin
 
 from ..errors import HexkitError, ModelError, ParameterError, UnknownOptionError
 from ..validate import MAX_POSES, finite_array, integer, number
@@ -58,8 +59,6 @@ def robots_dir() -> Path:
 
 
 def _build(path: Path, what: str):
-    import pinocchio as pin
-
     if not path.is_file():
         raise ModelError(f"{what}: URDF file not found: {path}")
     try:
@@ -75,8 +74,6 @@ def load_robot(name: str):
         UnknownOptionError: ``name`` is not in :data:`ROBOTS` (the message lists the valid names).
         ModelError: the URDF is missing or does not parse. HexkitError: no example-robot-data.
     """
-    import pinocchio as pin
-
     if name not in ROBOTS:
         raise UnknownOptionError("robot", name, ROBOTS)
     rel, locked, _ = ROBOTS[name]
@@ -118,8 +115,6 @@ def load_serial_robot(name: str = "ur5") -> SerialRobot:
 def mass_matrix(model, data, q: np.ndarray) -> np.ndarray:
     """Joint-space mass matrix M(q) (nv, nv) from ``pin.crba``, made symmetric (crba fills at
     least the upper triangle) [kg, kg m, kg m^2 per joint pair]."""
-    import pinocchio as pin
-
     M = pin.crba(model, data, q)
     return np.triu(M) + np.triu(M, 1).T
 
@@ -140,8 +135,6 @@ def _joint_ids(model, joints) -> list[int]:
 def scale_inertias(model, scale: float, joints: str | Sequence[int] = "all"):
     """A copy of ``model`` whose bodies on ``joints`` ("all", "last", or joint ids) have their
     spatial inertia multiplied by ``scale`` (mass and inertia tensor; centre of mass unchanged)."""
-    import pinocchio as pin
-
     scale = number(scale, "inertia_scale", minimum=0.0)
     out = pin.Model(model)
     for j in _joint_ids(model, joints):
@@ -153,8 +146,6 @@ def scale_inertias(model, scale: float, joints: str | Sequence[int] = "all"):
 def add_payload(model, mass: float, offset: Sequence[float] = (0.0, 0.0, 0.1), radius: float = 0.05):
     """A copy of ``model`` carrying a solid sphere of ``mass`` [kg] and ``radius`` [m] at
     ``offset`` [m] in the last joint's frame (a payload the controller may not know about)."""
-    import pinocchio as pin
-
     mass = number(mass, "payload mass", minimum=0.0, inclusive_min=True, unit="kg")
     radius = number(radius, "payload radius", minimum=0.0, unit="m")
     out = pin.Model(model)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
+import pinocchio as pin
 
 from ..control.protocol import LoopGains
 from ..devices.sensors import SensorParams
@@ -78,8 +79,6 @@ def rk4_step(model, data, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: flo
     (The hexapod's integrators step its 13-vector plant state with a quaternion renormalisation,
     compiled; an arm's state is (q, v) in Euclidean coordinates and its derivative ``pin.aba``.)
     """
-    import pinocchio as pin
-
     def f(q_, v_):
         return pin.aba(model, data, q_, v_, tau).copy()
 
@@ -99,8 +98,6 @@ def simulate_serial(model, controller, reference: JointSines, duration: float, r
     """Closed loop of ``controller`` (a :class:`hexkit.control.protocol.Controller` on joint
     channels) on the true ``model`` for ``duration`` [s] at ``rate_hz`` [Hz]; the run stops on
     a joint error above ``divergence_limit`` [rad] (see the module docstring)."""
-    import pinocchio as pin
-
     duration = limited(duration, "duration", "duration")
     rate_hz = limited(rate_hz, "rate_hz", "rate_hz")
     divergence_limit = number(divergence_limit, "divergence_limit", minimum=0.0)

@@ -16,12 +16,15 @@ classical acceleration of the platform origin in the base frame is R (dv + w x v
 
 from __future__ import annotations
 
+import os
+import sys
 from typing import Callable, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from .._kernel.layout import AUX, AUX_STOP, PLANT_AUX
+from .._kernel.loop import run_loop
 from .._kernel.packed import JointTable, pack, packed_eval
 from .._kernel.tree import joint_forces, platform_rates, tree_state
 from ..choices import PLANTS
@@ -204,13 +207,7 @@ def announce_compilation(what: str = "plant") -> None:
         return
     _ANNOUNCED.add(what)
     try:
-        import os
-        import sys
-
-        if what == "loop":
-            from .._kernel.loop import run_loop as kernel
-        else:
-            from .._kernel.packed import packed_eval as kernel
+        kernel = run_loop if what == "loop" else packed_eval
         index = kernel._cache._cache_file._index_path  # numba internals: best effort only
         if not os.path.exists(index):
             label = "closed-loop kernel (30-60 s)" if what == "loop" else "plant kernels (10-20 s)"

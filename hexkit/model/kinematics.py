@@ -196,8 +196,6 @@ def configuration(hexapod: HexapodModel, pose: Pose, twist: Twist | None = None,
     pose = checked_pose(pose)
     if twist is not None and not (type(twist) is Twist and all(
             type(a) is np.ndarray and a.shape == (3,) for a in twist) and np.isfinite(twist[0].sum() + twist[1].sum())):
-        from ..validate import vector
-
         try:
             velocity, omega = twist
         except (TypeError, ValueError):

@@ -40,6 +40,8 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+from scipy import signal
+from scipy.spatial.transform import Rotation
 
 from ..errors import ParameterError, StrokeError
 from ..model.batch import batch_kinematics
@@ -204,8 +206,6 @@ class CueResult(NamedTuple):
 def _lsim(tf, u, t):
     """Response of the transfer function ``tf`` to ``u`` sampled at ``t``, starting in the
     steady state of the first sample (x0 = -A^-1 B u[0]: as if u[0] had lasted forever)."""
-    from scipy import signal
-
     if not np.any(u):
         return np.zeros_like(u)
     A, B, C, D = signal.tf2ss(*tf)
@@ -322,8 +322,6 @@ def head_cues(t, position, rotation, params: WashoutParams = WashoutParams(), ve
 
 def head_cues_from_result(result, params: WashoutParams = WashoutParams()) -> HeadCues:
     """:func:`head_cues` of a simulated run (the plant's true platform state, base frame)."""
-    from scipy.spatial.transform import Rotation
-
     R = Rotation.from_quat(result.platform_quat_xyzw).as_matrix()  # scipy's quaternions are xyzw
     return head_cues(result.t, result.platform_position, R, params, velocity=result.platform_velocity,
                      omega=result.platform_omega)

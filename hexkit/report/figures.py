@@ -8,6 +8,7 @@ variable names, and the paper's 2 mm bound is drawn where it is in range.
 
 from __future__ import annotations
 
+import math
 import textwrap
 from pathlib import Path
 from typing import Sequence
@@ -304,8 +305,6 @@ def plot_robot_condition(report, path: str | Path) -> Path:
 def _plain_ticks(axis, limits) -> None:
     """Tick labels as plain numbers (0.5, 2, 1000), not 2x10^0; a log axis spanning less than two
     decades also labels its 2 and 5 (and, under one decade, 3) minor ticks."""
-    import math
-
     ticker = optional("matplotlib.ticker", "drawing figures")
     FuncFormatter, NullFormatter = ticker.FuncFormatter, ticker.NullFormatter
 

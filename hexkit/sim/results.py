@@ -5,6 +5,8 @@ actuator limits a run reached (:func:`saturation_notes`)."""
 from __future__ import annotations
 
 import json
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -118,8 +120,6 @@ class SimResult:
         path = Path(path)
         if not path.is_file():
             raise HexkitError(f"result file not found: {path}")
-        import zipfile
-        import zlib
 
         try:
             with np.load(path, allow_pickle=False) as z:

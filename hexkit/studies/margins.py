@@ -65,6 +65,8 @@ from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
 import numpy as np
+from scipy.linalg import expm
+from scipy.signal import butter
 
 from ..control import IndiController
 from ..control.indi import resolve_f0
@@ -290,7 +292,6 @@ def _lag_interval(F0: float, u: float, tau: float | None, dt: float):
 def _butter(hz: float | None, rate: float):
     if hz is None:
         return None
-    from scipy.signal import butter
 
     b, a = butter(2, hz, fs=rate)
     return b / a[0], a / a[0]
@@ -385,7 +386,6 @@ def _plant(loop: SampledLoop) -> tuple[np.ndarray, np.ndarray] | None:
     an ideal force generator (F_a = u: a double integrator, written out in :func:`_step`)."""
     if loop.plant_hz is None:
         return None
-    from scipy.linalg import expm
 
     a = 2 * math.pi * loop.plant_hz
     A = np.zeros((4, 4))

@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
+from scipy import signal
 
 from ..errors import ParameterError
 from ..model.loader import load
@@ -153,8 +154,6 @@ def dynamic_threshold(t, velocity, acceleration: float, t_step: float, cutoff_hz
     ``acceleration``; the central-difference acceleration is first low-passed without delay
     (zero-phase 4th-order Butterworth at ``cutoff_hz``, :func:`scipy.signal.sosfiltfilt`) so
     sensor noise does not trip it. None if never reached."""
-    from scipy import signal
-
     t = np.asarray(t, dtype=float)
     dt = float(t[1] - t[0])
     acc = np.gradient(np.asarray(velocity, dtype=float), dt)

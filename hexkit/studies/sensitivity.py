@@ -15,6 +15,7 @@ rate at which the INDI-linearised, sampled outer loop loses stability.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from ..devices.actuators import ActuatorParams
@@ -97,8 +98,6 @@ def rate_study(scenario: Scenario, rates, duration: float | None = 2.0, hexapod:
     Returns:
         As :func:`scenario_study`, plus ``accel_filter_hz`` (the cut-off used, or None).
     """
-    import dataclasses
-
     if plant_substeps is not None:
         scenario = scenario.replace(plant_substeps=plant_substeps)
     cases, cutoffs = [], []

@@ -41,6 +41,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
+from tqdm import tqdm
+
 from .._version import __version__
 from ..errors import HexkitError, ParameterError
 from .executors import Job, model_spec, outcomes
@@ -121,7 +123,6 @@ def _check_workers(workers) -> None:
 def _bar(total: int, label: str | None, unit: str):
     if not (label and total):
         return None
-    from tqdm import tqdm
 
     return tqdm(total=total, desc=label, unit=unit, disable=None)
 

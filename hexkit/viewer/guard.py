@@ -17,7 +17,10 @@ relies on viser 1.1.1's internals; ``tests/viewer/test_guard.py`` fails if that 
 from __future__ import annotations
 
 import contextlib
+import ipaddress
 from http import HTTPStatus
+
+import websockets.asyncio.server as wss
 
 __all__ = ["LOOPBACK_NAMES", "allowed_hosts", "guarded_server", "is_loopback"]
 
@@ -26,8 +29,6 @@ LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]", "::1")
 
 def is_loopback(host: str) -> bool:
     """Whether ``host`` is a loopback address (what the viewer binds to by default)."""
-    import ipaddress
-
     if host in ("localhost",):
         return True
     try:
@@ -66,8 +67,6 @@ def guarded_server(bind_host: str, origins: tuple[str, ...] = (), any_origin: bo
     """Within this context, servers that viser starts refuse requests from other hosts and
     origins with 403 Forbidden (see the module docstring). Construct the ``viser.ViserServer``
     inside it."""
-    import websockets.asyncio.server as wss
-
     real = wss.serve
 
     def serve(handler, *args, process_request=None, **kwargs):

@@ -12,8 +12,10 @@ importing this module needs neither Playwright nor a browser.
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
+from .._lazy import optional
 from .shell import READY_ATTRIBUTE
 
 __all__ = ["CHROMIUM", "CHROMIUM_ARGS", "READY_SELECTOR", "browser_problems", "launch", "open_viewer_page"]
@@ -31,9 +33,7 @@ def browser_problems() -> list[str]:
     problems = []
     if not CHROMIUM.exists():
         problems.append(f"{CHROMIUM} is missing (install Debian's chromium: apt-get install -y chromium)")
-    try:
-        import playwright.sync_api  # noqa: F401
-    except ImportError:
+    if importlib.util.find_spec("playwright") is None:
         problems.append("the playwright package is missing (pip install playwright; no browser download needed)")
     return problems
 
@@ -55,7 +55,7 @@ def open_viewer_page(browser, url: str, viewport: dict | None = None, timeout: f
     Raises:
         TimeoutError: no load brought the marker; the message says how many loads were tried.
     """
-    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+    PlaywrightTimeout = optional("playwright.sync_api", "driving a viewer from Chromium").TimeoutError
 
     context = browser.new_context(viewport=viewport or {"width": 1280, "height": 1000})
     page = context.new_page()

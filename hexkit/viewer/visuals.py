@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+import trimesh
+import yourdfpy
 
 from ..errors import ModelError
 from ..model.loader import HexapodModel
@@ -78,8 +80,6 @@ def _resolve_mesh(filename: str, urdf_dir: Path) -> Path:
 
 
 def _geometry(geometry, urdf_dir: Path, link: str) -> tuple[np.ndarray, np.ndarray, tuple]:
-    import trimesh
-
     if geometry.box is not None:
         size = tuple(float(x) for x in geometry.box.size)
         mesh, key = trimesh.creation.box(extents=size), ("box", size)
@@ -132,8 +132,6 @@ def load_visuals(hexapod: HexapodModel, urdf_path: str | Path | None = None) -> 
         ModelError: the URDF cannot be parsed, a link has no Pinocchio frame, or a mesh file is
             missing or unreadable.
     """
-    import yourdfpy
-
     path = Path(urdf_path) if urdf_path is not None else Path(hexapod.urdf_path)
     try:
         urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,
@@ -180,8 +178,6 @@ def joint_visuals(hexapod: HexapodModel, size: float = 0.09) -> list[Visual]:
     Args:
         size: Sphere radius and half the cross bar length [m].
     """
-    import trimesh
-
     model = hexapod.model
     bars = trimesh.util.concatenate([trimesh.creation.box(extents=(2 * size, 0.35 * size, 0.35 * size)),
                                      trimesh.creation.box(extents=(0.35 * size, 2 * size, 0.35 * size))])
