@@ -411,16 +411,17 @@ def test_cli_interrupted_by_sigint_resumes(tmp_path):
     130 keeping only complete case files; re-running the command reuses exactly those and
     computes only the others."""
     out = tmp_path / "out"
-    # Cases of 3 s (about 0.1 s of compute each): the ones left after the first stored case take
-    # longer than SIGINT takes to arrive on a loaded machine (with 0.6 s cases a CI run once
-    # finished all six first and exited 0).
-    values = ["1000", "1001", "1002", "1003", "1004", "1005", "1006", "1007"]
+    # Cases of 20 s (about 0.6 s of compute each, measured): the cases left after the first stored
+    # one take over a second, far longer than SIGINT takes to arrive on a loaded machine (with
+    # cases of 0.6 s a fresh-clone CI run twice finished the whole sweep first and exited 0).
+    values = ["1000", "1001", "1002", "1003"]
     argv = [sys.executable, "-m", "hexkit", "sweep", "--scenario", BASE, "--axis", "rate_hz", "--values",
-            *values, "--duration", "3", "--out", str(out), "--workers", "1", "--no-progress"]
+            *values, "--duration", "20", "--out", str(out), "--workers", "1", "--no-progress"]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline and not list(out.glob("cases/*.json")) and proc.poll() is None:
         time.sleep(0.02)
+    assert proc.poll() is None, "the sweep ended before its first case file was seen; nothing to interrupt"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
     kept = {f.name: json.loads(f.read_text()) for f in out.glob("cases/*.json")}  # each one complete
