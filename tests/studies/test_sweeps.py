@@ -411,13 +411,14 @@ def test_cli_interrupted_by_sigint_resumes(tmp_path):
     130 keeping only complete case files; re-running the command reuses exactly those and
     computes only the others."""
     out = tmp_path / "out"
-    # Cases of 20 s (about 0.6 s of compute each, measured): the cases left after the first stored
-    # one take over a second, far longer than SIGINT takes to arrive on a loaded machine (with
-    # cases of 0.6 s a fresh-clone CI run twice finished the whole sweep first and exited 0).
-    values = ["1000", "1001", "1002", "1003"]
+    values = ["1000", "1001", "1002", "1003", "1004", "1005"]
     argv = [sys.executable, "-m", "hexkit", "sweep", "--scenario", BASE, "--axis", "rate_hz", "--values",
-            *values, "--duration", "20", "--out", str(out), "--workers", "1", "--no-progress"]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            *values, "--duration", "0.6", "--out", str(out), "--workers", "1", "--no-progress"]
+    # SIGINT at its default in the command, whatever the test runner inherited: a runner started in
+    # the background of a shell without job control ignores SIGINT, its children inherit that,
+    # and Python then installs no KeyboardInterrupt handler (the sweep ran to the end, exit 0).
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline and not list(out.glob("cases/*.json")) and proc.poll() is None:
         time.sleep(0.02)
